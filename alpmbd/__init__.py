@@ -1,0 +1,38 @@
+"""alpmbd: Adaptive Linear Path Model-Based Diffusion in JAX.
+
+The public API in a few names::
+
+    import alpmbd
+    method = alpmbd.lp_mbd(sigma_max=1.8, num_samples=256)
+    solver = alpmbd.Solver(reward_fn, method.config)      # reward_fn: (N, H, nu) -> (N,)
+    result = solver(key, init_mean, T=20, schedule=method.schedule)
+    result.mean, result.info
+"""
+
+from alpmbd.methods import METHODS, Method, cem, lp_mbd, make_method, mppi, vp_mbd
+from alpmbd.sampler import History, SampleInfo, SamplerConfig, SampleResult, Solver, sample
+from alpmbd.schedules import ConstantSchedule, LPSchedule, VPSchedule, make_schedule
+from alpmbd.validation import InputError
+
+__all__ = [
+    "METHODS",
+    "ConstantSchedule",
+    "History",
+    "InputError",
+    "LPSchedule",
+    "Method",
+    "SampleInfo",
+    "SampleResult",
+    "SamplerConfig",
+    "Solver",
+    "VPSchedule",
+    "cem",
+    "lp_mbd",
+    "make_method",
+    "make_schedule",
+    "mppi",
+    "sample",
+    "vp_mbd",
+]
+
+__version__ = "0.1.0"

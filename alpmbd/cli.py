@@ -1,0 +1,166 @@
+"""The ``alpmbd`` command line: one entry point, one subcommand per job.
+
+Bad input ends with one sentence on stderr and exit status 2 (no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from alpmbd import schedules, validation
+
+
+def _new_run_dir(kind: str) -> Path:
+    return Path("runs") / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def _cmd_schedule(args: argparse.Namespace) -> int:
+    if args.kind == "vp":
+        if args.sigma_max is not None:
+            raise validation.InputError("--sigma-max applies to the lp schedule, not vp.")
+        schedule = schedules.make_schedule(
+            "vp",
+            beta0=schedules.DEFAULT_BETA0 if args.beta0 is None else args.beta0,
+            beta1=schedules.DEFAULT_BETA1 if args.beta1 is None else args.beta1,
+        )
+    else:
+        if args.beta0 is not None or args.beta1 is not None:
+            raise validation.InputError("--beta0/--beta1 apply to the vp schedule, not lp.")
+        sigma_max = schedules.DEFAULT_SIGMA_MAX if args.sigma_max is None else args.sigma_max
+        schedule = schedules.make_schedule("lp", sigma_max=sigma_max)
+    std = schedule.stds(args.T)
+    payload = {"kind": args.kind, "T": args.T, "std": [float(s) for s in std]}
+    if args.kind == "vp":
+        payload.update(beta0=float(schedule.beta0), beta1=float(schedule.beta1))
+    else:
+        payload.update(sigma_max=float(schedule.sigma_max))
+    if args.json:
+        print(json.dumps(payload))
+    else:
+        params = ", ".join(f"{k}={v:g}" for k, v in payload.items() if k not in ("kind", "T", "std"))
+        print(f"{args.kind.upper()} schedule, T={args.T} ({params}): proposal std per level")
+        for level, s in enumerate(std):
+            note = "  (clean level, never sampled)" if level == 0 else ""
+            print(f"  level {level:4d}: {s:.6g}{note}")
+    if args.plot:
+        _plot_schedule(std, args.kind, args.T, Path(args.plot))
+        if not args.json:
+            print(f"plot: {args.plot}")
+    return 0
+
+
+def _plot_schedule(std, kind: str, T: int, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot(range(len(std)), std, "o-")
+    ax.set_xlabel("level i")
+    ax.set_ylabel("proposal std sigma_i")
+    ax.set_title(f"{kind.upper()} schedule, T = {T}")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _numerics_table(records: list[dict]) -> str:
+    lines = [
+        f"{'example':<10} {'method':<6} {'T':>3} {'max std':>8} {'optimum':>16} {'final x (mean+-std)':>22} "
+        f"{'|err| mean':>10} {'regret':>8}",
+    ]
+    for r in records:
+        opt = "/".join(f"{x:+.3f}" for x in r["optimum_x"])
+        final = f"{r['final_x_mean']:+.3f} +- {r['final_x_std']:.3f}"
+        lines.append(
+            f"{r['example']:<10} {r['method'].upper() + '-MBD':<6} {r['T']:>3} {r['max_std']:>8.3f} {opt:>16} "
+            f"{final:>22} {r['abs_error_mean']:>10.4f} {r['regret_mean']:>8.4f}"
+        )
+    return "\n".join(lines)
+
+
+def _run_numerics(quick: bool, seeds: int | None, out: Path) -> list[dict]:
+    from alpmbd.experiments import numerics_1d
+
+    config = numerics_1d.QUICK if quick else numerics_1d.Numerics1DConfig()
+    if seeds is not None:
+        validation.check_int_at_least("--seeds", seeds, 1)
+        config = numerics_1d.Numerics1DConfig(
+            seeds=seeds,
+            num_samples=config.num_samples,
+            beta0=config.beta0,
+            beta1=config.beta1,
+            sigma_max=config.sigma_max,
+            seed=config.seed,
+        )
+    records = numerics_1d.main(config, out)
+    print(_numerics_table(records))
+    for claim, holds in numerics_1d.claims(records).items():
+        print(f"  {'holds' if holds else 'FAILS'}: {claim}")
+    print(f"results: {out / 'numerics_1d.json'}\nfigure:  {out / 'numerics_1d.png'}")
+    return records
+
+
+def _cmd_numerics(args: argparse.Namespace) -> int:
+    _run_numerics(args.quick, args.seeds, Path(args.out) if args.out else _new_run_dir("numerics"))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    out = Path(args.out) if args.out else _new_run_dir("demo")
+    print("alpmbd demo: VP-MBD vs LP-MBD on the paper's 1-D studies (quick scale)\n")
+    _run_numerics(True, None, out)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``alpmbd`` (exposed for tests and docs)."""
+    parser = argparse.ArgumentParser(prog="alpmbd", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("schedule", help="print a schedule's proposal std per level (0 .. T-1)")
+    p.add_argument("kind", choices=["vp", "lp"])
+    p.add_argument("--T", type=int, required=True, help="number of noise levels, clean level included (>= 2)")
+    p.add_argument("--beta0", type=float, default=None, help=f"VP first beta in (0, 1) [{schedules.DEFAULT_BETA0}]")
+    p.add_argument("--beta1", type=float, default=None, help=f"VP last beta in (0, 1) [{schedules.DEFAULT_BETA1}]")
+    p.add_argument("--sigma-max", type=float, default=None, help=f"LP max std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
+    p.add_argument("--json", action="store_true", help='print {"kind", "T", "std": [level 0 .. T-1]}')
+    p.add_argument("--plot", default=None, metavar="FILE", help="also save a PNG plot of the stds")
+    p.set_defaults(func=_cmd_schedule)
+
+    p = sub.add_parser("numerics", help="the paper's 1-D numerical study (Fig. 1-D)")
+    p.add_argument("--quick", action="store_true", help="20 seeds, 512 samples (default: 100 seeds, 1024)")
+    p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (>= 1)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")
+    p.set_defaults(func=_cmd_numerics)
+
+    p = sub.add_parser("demo", help="the README's demo (quick 1-D study)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/demo-<time>]")
+    p.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (2 for bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except validation.InputError as err:
+        print(f"alpmbd {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"alpmbd {args.command}: interrupted; results written so far are kept.", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

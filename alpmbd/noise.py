@@ -1,0 +1,86 @@
+"""Gaussian noise for the sampler: a fast counter-based source and the plain ``jax.random`` one.
+
+The sampler draws ``N * H * nu`` standard normals at every level. On a CPU,
+``jax.random.normal`` (threefry) spends about 11 ns per number -- most of a control
+step's budget -- plus a fixed cost per ``split``/draw inside the loop. The ``"counter"``
+source instead hashes a per-element counter:
+
+* the solve's key is turned into two 32-bit words once (``key_data``, mixed);
+* each level mixes its index into those words (scalar work, no threefry call);
+* element ``c`` of the level gets ``bits = fmix32(fmix32(c ^ k0) + k1)``, two rounds of
+  MurmurHash3's 32-bit finalizer (a bijective avalanche mix), i.e. a keyed hash of
+  the counter: integer multiplies and shifts that XLA vectorizes;
+* the top 23 bits become a uniform ``u`` in ``(-1, 1)`` (never +-1), and
+  ``z = sqrt(2) * erfinv(u)`` is exactly the transform ``jax.random.normal`` uses.
+
+Streams for different keys or levels differ in at least one hash key word, so they are
+unrelated outputs of the hash. ``tests/test_noise.py`` checks moments, normality,
+and correlations across samples, levels and calls; the vehicle benchmark reports the
+solution quality of both sources side by side.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+Array = jax.Array
+
+NOISE_SOURCES = ("counter", "threefry")
+
+_GOLDEN = np.uint32(0x9E3779B9)
+
+
+def _fmix32(x: Array) -> Array:
+    """MurmurHash3's 32-bit finalizer: a bijection on uint32 with full avalanche."""
+    x = x ^ (x >> 16)
+    x = x * jnp.uint32(0x85EBCA6B)
+    x = x ^ (x >> 13)
+    x = x * jnp.uint32(0xC2B2AE35)
+    return x ^ (x >> 16)
+
+
+def key_words(key: Array) -> Array:
+    """Two mixed uint32 words from a JAX PRNG key (any implementation); shape ``(2,)``."""
+    data = jax.random.key_data(key).reshape(-1).astype(jnp.uint32)
+    k0, k1 = jnp.uint32(0x243F6A88), jnp.uint32(0x85A308D3)
+    for i in range(data.shape[0]):
+        k0 = _fmix32(k0 ^ data[i])
+        k1 = _fmix32(k1 + data[i] * _GOLDEN + k0)
+    return jnp.stack([k0, k1])
+
+
+def level_words(words: Array, level: Array) -> Array:
+    """Hash keys of one level (any integer index); shape ``(2,)``."""
+    level = jnp.asarray(level).astype(jnp.uint32)
+    k0 = _fmix32(words[0] ^ _fmix32(level * _GOLDEN + words[1]))
+    k1 = _fmix32(words[1] + _fmix32(k0 ^ level))
+    return jnp.stack([k0, k1])
+
+
+def counter_bits(words: Array, shape: tuple[int, ...]) -> Array:
+    """``prod(shape) < 2**32`` pseudo-random uint32 words keyed by ``words`` ``(2,)``."""
+    size = int(np.prod(shape))
+    if size >= 2**32:
+        raise ValueError(f"counter noise supports fewer than 2**32 numbers per level, got {size}.")
+    counter = lax.iota(jnp.uint32, size).reshape(shape)
+    return _fmix32(_fmix32(counter ^ words[0]) + words[1])
+
+
+def bits_to_normal(bits: Array) -> Array:
+    """uint32 words -> standard normals: uniform ``(-1, 1)`` from the top 23 bits, then erfinv."""
+    unit = lax.bitcast_convert_type((bits >> 9) | jnp.uint32(0x3F800000), jnp.float32) - 1.0  # [0, 1)
+    u = 2.0 * unit - 1.0 + jnp.float32(2.0**-23)  # (-1, 1), symmetric grid
+    return jnp.float32(np.sqrt(2.0)) * lax.erf_inv(u)
+
+
+def counter_normal(words: Array, level: Array, shape: tuple[int, ...]) -> Array:
+    """Standard normals of ``shape`` for one level of a solve keyed by ``words``."""
+    return bits_to_normal(counter_bits(level_words(words, level), shape))
+
+
+def threefry_normal(key: Array, level: Array, shape: tuple[int, ...]) -> Array:
+    """The plain ``jax.random`` reference: ``normal(fold_in(key, level), shape)``."""
+    return jax.random.normal(jax.random.fold_in(key, level), shape, jnp.float32)

@@ -1,0 +1,1 @@
+"""Problems as pure JAX reward functions: numerical studies, vehicle tracking, Brax."""

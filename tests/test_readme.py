@@ -1,0 +1,22 @@
+"""The README's API example runs and does what it says."""
+
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_example_runs(capsys):
+    code = re.search(r"```python\n(.*?)```", README.read_text(), re.S).group(1)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)
+    result = namespace["result"]
+    assert result.mean.shape == (20, 2)
+    start = float(namespace["reward"](namespace["jnp"].zeros((1, 20, 2)))[0])
+    assert float(result.info.final_reward) > 0.05 * start  # removes over 95% of the initial cost
+
+
+def test_readme_gives_exactly_two_setup_commands():
+    block = re.search(r"## Set up and run.*?```bash\n(.*?)```", README.read_text(), re.S).group(1)
+    commands = [line.split("#")[0].strip() for line in block.splitlines() if line.strip()]
+    assert commands == ["make demo", "make test"]
