@@ -120,6 +120,29 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_vehicle(args: argparse.Namespace) -> int:
+    from alpmbd.experiments import vehicle_tracking
+
+    config = vehicle_tracking.VehicleRunConfig(
+        method=args.method,
+        track=args.track,
+        T=args.T,
+        sigma_max=args.sigma_max,
+        beta0=args.beta0,
+        beta1=args.beta1,
+        sigma=args.sigma,
+        seeds=args.seeds,
+        num_samples=args.samples,
+        horizon=args.horizon,
+    )
+    config.make_method()  # checks the schedule parameters before any work
+    out = Path(args.out) if args.out else _new_run_dir("vehicle")
+    payload = vehicle_tracking.main(config, out, progress=not args.quiet)
+    print(vehicle_tracking.format_summary(payload))
+    print(f"results: {out / 'vehicle.json'}\nfigure:  {out / 'vehicle.png'}\nanimation: {out / 'vehicle.gif'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``alpmbd`` (exposed for tests and docs)."""
     parser = argparse.ArgumentParser(prog="alpmbd", description=__doc__.splitlines()[0])
@@ -140,6 +163,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (>= 1)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")
     p.set_defaults(func=_cmd_numerics)
+
+    p = sub.add_parser("vehicle", help="receding-horizon vehicle tracking with a fixed-schedule method")
+    p.add_argument("--method", default="lp", help="vp, lp, mppi or cem [lp]")
+    p.add_argument("--track", default="s", help="s, oval or eight [s]")
+    p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
+    p.add_argument("--sigma-max", type=float, default=schedules.DEFAULT_SIGMA_MAX, help="LP top std > 0 [1.8]")
+    p.add_argument("--beta0", type=float, default=schedules.DEFAULT_BETA0, help="VP first beta [1e-4]")
+    p.add_argument("--beta1", type=float, default=schedules.DEFAULT_BETA1, help="VP last beta [1e-2]")
+    p.add_argument("--sigma", type=float, default=0.3, help="MPPI/CEM constant std > 0 [0.3]")
+    p.add_argument("--seeds", type=int, default=5, help="episodes, >= 1 [5]")
+    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
+    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/vehicle-<time>]")
+    p.set_defaults(func=_cmd_vehicle)
 
     p = sub.add_parser("demo", help="the README's demo (quick 1-D study)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/demo-<time>]")

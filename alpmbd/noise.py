@@ -10,8 +10,9 @@ source instead hashes a per-element counter:
 * element ``c`` of the level gets ``bits = fmix32(fmix32(c ^ k0) + k1)``, two rounds of
   MurmurHash3's 32-bit finalizer (a bijective avalanche mix), i.e. a keyed hash of
   the counter: integer multiplies and shifts that XLA vectorizes;
-* the top 23 bits become a uniform ``u`` in ``(-1, 1)`` (never +-1), and
-  ``z = sqrt(2) * erfinv(u)`` is exactly the transform ``jax.random.normal`` uses.
+* pairs of 24-bit uniforms become pairs of normals by the Box-Muller transform (with
+  the polynomial ``sincos`` of :mod:`alpmbd.fastmath`); :func:`bits_to_normal` offers
+  the erfinv transform that ``jax.random.normal`` uses, at about twice the cost.
 
 Streams for different keys or levels differ in at least one hash key word, so they are
 unrelated outputs of the hash. ``tests/test_noise.py`` checks moments, normality,
@@ -25,6 +26,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
+
+from alpmbd import fastmath
 
 Array = jax.Array
 
@@ -77,8 +80,20 @@ def bits_to_normal(bits: Array) -> Array:
 
 
 def counter_normal(words: Array, level: Array, shape: tuple[int, ...]) -> Array:
-    """Standard normals of ``shape`` for one level of a solve keyed by ``words``."""
-    return bits_to_normal(counter_bits(level_words(words, level), shape))
+    """Standard normals of ``shape`` for one level of a solve keyed by ``words``.
+
+    Box-Muller on pairs of hashed uniforms: ``r = sqrt(-2 log u1)`` (``u1`` in ``(0, 1]``,
+    24 bits) and ``(r cos 2 pi u2, r sin 2 pi u2)``; about half the cost of the erfinv
+    transform (:func:`bits_to_normal`) per number on a CPU.
+    """
+    size = int(np.prod(shape))
+    half = (size + 1) // 2
+    bits = counter_bits(level_words(words, level), (2, half))
+    u1 = ((bits[0] >> 8).astype(jnp.float32) + 1.0) * jnp.float32(2.0**-24)  # (0, 1]
+    u2 = (bits[1] >> 8).astype(jnp.float32) * jnp.float32(2.0**-24)  # [0, 1)
+    r = jnp.sqrt(-2.0 * jnp.log(u1))
+    sin, cos = fastmath.sincos(jnp.float32(2.0 * np.pi) * u2)
+    return jnp.concatenate([r * cos, r * sin])[:size].reshape(shape)
 
 
 def threefry_normal(key: Array, level: Array, shape: tuple[int, ...]) -> Array:

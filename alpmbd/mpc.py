@@ -1,0 +1,200 @@
+"""Receding-horizon control over any task with any schedule and weighting.
+
+At every control step: plan ``H`` controls with the sampler from a warm start, apply the
+first one, and warm start the next plan by shifting the last plan one step (the final
+control is repeated). ``T`` and the schedule may change at every step (that is what the
+adaptive scheduler does) without recompiling.
+
+A *task* is any object with
+
+* ``control_dim: int``;
+* ``step(state, u) -> (state, metrics)`` where ``metrics.reward`` is the step reward and
+  ``state.done`` says the episode is over (a done state stays as it is);
+* ``plan_reward(state) -> reward_fn`` with ``reward_fn: (N, H, nu) -> (N,)``.
+
+Two ways to run it:
+
+* :func:`run_episode` -- the whole episode under one ``jit`` (``lax.scan`` over control
+  steps; vmap it over keys for seeds), for experiments;
+* :class:`Controller` -- one compiled control step for real-time use, returning the
+  control and diagnostics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from alpmbd import sampler, validation
+from alpmbd import schedules as schedules_lib
+
+Array = jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCConfig:
+    """Static MPC settings.
+
+    Attributes:
+      horizon: ``H``, controls planned per step, >= 1.
+      sampler: the sampler settings (samples ``N``, weighting, temperature, noise).
+    """
+
+    horizon: int = 50
+    sampler: sampler.SamplerConfig = sampler.SamplerConfig(num_samples=100)
+
+    def __post_init__(self) -> None:
+        validation.check_int_at_least("H (horizon)", self.horizon, 1)
+
+
+class StepInfo(NamedTuple):
+    """Diagnostics of one control step (scalars).
+
+    Attributes:
+      T: number of noise levels used.
+      sigma_max: the schedule's top-level std (LP's ``sigma_max``; VP's and constant's
+        top std), for reporting.
+      best_reward: best sampled (planning) reward.
+      mean_reward: mean sampled reward at the last level.
+      plan_reward: planning reward of the returned plan.
+    """
+
+    T: Array
+    sigma_max: Array
+    best_reward: Array
+    mean_reward: Array
+    plan_reward: Array
+
+
+def top_std(schedule: schedules_lib.Schedule, T: Array) -> Array:
+    """The std a schedule uses at its top level ``T - 1`` (a traced scalar)."""
+    return schedule.step(schedule.start(T), T - 1, T)[0]
+
+
+def shift_plan(plan: Array) -> Array:
+    """Warm start: drop the applied control, repeat the last one. ``(H, nu) -> (H, nu)``."""
+    return jnp.concatenate([plan[1:], plan[-1:]], axis=0)
+
+
+def plan_step(
+    task: Any,
+    config: MPCConfig,
+    key: Array,
+    state: Any,
+    plan: Array,
+    T: Array | int,
+    schedule: schedules_lib.Schedule,
+) -> tuple[Array, Array, StepInfo]:
+    """Plan from ``plan`` (warm start, ``(H, nu)``) at ``state``. Pure.
+
+    Returns ``(u, optimized_plan, info)``: the control to apply ``(nu,)``, the full plan
+    ``(H, nu)`` (shift it for the next step) and the step's diagnostics.
+    """
+    T = jnp.asarray(T, jnp.int32)
+    result = sampler.sample(task.plan_reward(state), key, plan, T, schedule, config.sampler)
+    info = StepInfo(
+        T=T,
+        sigma_max=top_std(schedule, T),
+        best_reward=result.info.best_reward,
+        mean_reward=result.info.mean_reward,
+        plan_reward=result.info.final_reward,
+    )
+    return result.mean[0], result.mean, info
+
+
+class EpisodeResult(NamedTuple):
+    """A whole episode, padded to the step limit (``valid`` marks the steps taken).
+
+    Attributes:
+      poses: ``(S, ...)`` the task state after each step (the task's own pytree).
+      controls: ``(S, nu)`` applied (normalized) controls.
+      metrics: the task's per-step metrics, leading axis ``S``.
+      info: :class:`StepInfo` per step, leading axis ``S``.
+      valid: ``(S,)`` True for steps taken before the episode ended.
+    """
+
+    states: Any
+    controls: Array
+    metrics: Any
+    info: StepInfo
+    valid: Array
+
+
+def run_episode(
+    task: Any,
+    config: MPCConfig,
+    key: Array,
+    state0: Any,
+    num_steps: int,
+    T: Array | int,
+    schedule: schedules_lib.Schedule,
+) -> EpisodeResult:
+    """Receding-horizon episode of ``num_steps`` (static) steps under ``lax.scan``. Pure.
+
+    The key of step ``t`` is ``fold_in(key, t)``; steps after the episode ends do no
+    planning (``lax.cond``) and are marked invalid.
+    """
+    nu = task.control_dim
+    plan0 = jnp.zeros((config.horizon, nu), jnp.float32)
+    T = jnp.asarray(T, jnp.int32)
+
+    def one(carry, t):
+        state, plan = carry
+
+        def act(_):
+            u, full, info = plan_step(task, config, jax.random.fold_in(key, t), state, plan, T, schedule)
+            new_state, metrics = task.step(state, u)
+            return (new_state, shift_plan(full)), (new_state, u, metrics, info, jnp.bool_(True))
+
+        def idle(_):
+            u = jnp.zeros((nu,), jnp.float32)
+            _, metrics = task.step(state, u)  # a done state returns zeros and stays
+            info = StepInfo(T, top_std(schedule, T), *(jnp.float32(jnp.nan),) * 3)
+            return (state, plan), (state, u, metrics, info, jnp.bool_(False))
+
+        return jax.lax.cond(state.done, idle, act, None)
+
+    _, (states, controls, metrics, info, valid) = jax.lax.scan(one, (state0, plan0), jnp.arange(num_steps))
+    return EpisodeResult(states, controls, metrics, info, valid)
+
+
+class Controller:
+    """One compiled control step, for real-time use.
+
+    Example::
+
+        ctrl = Controller(task, MPCConfig())
+        plan = ctrl.initial_plan()
+        u, plan, info = ctrl(key, state, plan, T=17, schedule=LPSchedule(1.8))
+        state, metrics = task.step(state, u)
+
+    ``plan`` returned is already shifted for the next call (warm start). ``T`` and the
+    schedule parameters can change per call without recompiling.
+    """
+
+    def __init__(self, task: Any, config: MPCConfig = MPCConfig()) -> None:
+        self.task = task
+        self.config = config
+        self.trace_count = 0
+
+        def step(key, state, plan, T, schedule):
+            self.trace_count += 1
+            u, full, info = plan_step(task, config, key, state, plan, T, schedule)
+            return u, shift_plan(full), info
+
+        self._step = jax.jit(step)
+
+    def initial_plan(self) -> Array:
+        """All-zero plan ``(H, nu)`` (mid-range controls)."""
+        return jnp.zeros((self.config.horizon, self.task.control_dim), jnp.float32)
+
+    def __call__(
+        self, key: Array, state: Any, plan: Array, T: Array | int, schedule: schedules_lib.Schedule
+    ) -> tuple[Array, Array, StepInfo]:
+        """Plan and return ``(u (nu,), next warm-start plan (H, nu), StepInfo)``."""
+        sampler.check_inputs(plan, T, schedule, shape=(self.config.horizon, self.task.control_dim))
+        schedule = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), schedule)
+        return self._step(key, state, plan, jnp.asarray(T, jnp.int32), schedule)

@@ -1,0 +1,306 @@
+"""Kinematic-vehicle trajectory tracking with obstacles (paper Table II; DESIGN section 3).
+
+State ``[x, y, th, v]`` (m, m, rad, m/s); controls ``(a, w)`` (m/s^2, rad/s) mapped from the
+sampler's normalized box ``[-1, 1]^2`` to the bounds below. Dynamics (explicit Euler)::
+
+    x' = x + v cos(th) dt,  y' = y + v sin(th) dt,  th' = th + w dt,  v' = v + a dt
+
+Per-step reward, evaluated at the state after the control::
+
+    r = -w_lat |d_lat| - w_yaw (th - th_ref)^2 - w_v (v - v_ref)^2 - w_col 1[collision]
+
+with ``th - th_ref`` wrapped to ``[-pi, pi)`` and collision = the vehicle's rectangular
+footprint overlapping an obstacle rectangle (separating-axis test). The planner scores a
+control sequence by the mean per-step reward over its horizon; the episode score is the
+summed reward. A horizon is rolled out in closed form with cumulative sums (no sequential
+loop over the ``H`` steps), which keeps a whole MPC control step cheap.
+
+All numbers are fixed across methods (:class:`VehicleParams`); the docs list them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from alpmbd import fastmath, validation
+from alpmbd.tasks import tracks as tracks_lib
+
+Array = jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleParams:
+    """Fixed task constants (SI units).
+
+    Attributes:
+      dt: control period (s), > 0.
+      v_ref: reference speed (m/s).
+      accel_bounds: ``(low, high)`` of the acceleration ``a`` (m/s^2).
+      yaw_rate_bounds: ``(low, high)`` of the yaw rate ``w`` (rad/s).
+      w_lat, w_yaw, w_v, w_col: reward weights.
+      length, width: the vehicle's footprint (m).
+      window: track pieces searched by a nearest-point query (O(window) per query).
+      goal_tolerance: the episode ends when the progress is within this of the end (m).
+      max_steps_factor: step limit = factor * (track length / (v_ref dt)).
+    """
+
+    dt: float = 0.1
+    v_ref: float = 3.0
+    accel_bounds: tuple[float, float] = (-3.0, 3.0)
+    yaw_rate_bounds: tuple[float, float] = (-1.5, 1.5)
+    w_lat: float = 1.0
+    w_yaw: float = 2.0
+    w_v: float = 0.5
+    w_col: float = 100.0
+    length: float = 1.0
+    width: float = 0.6
+    window: int = 3
+    goal_tolerance: float = 0.3
+    max_steps_factor: float = 1.6
+
+    def __post_init__(self) -> None:
+        validation.check_positive("dt", self.dt)
+        validation.check_positive("v_ref", self.v_ref)
+        validation.check_bounds("accel_bounds", self.accel_bounds[0], self.accel_bounds[1])
+        validation.check_bounds("yaw_rate_bounds", self.yaw_rate_bounds[0], self.yaw_rate_bounds[1])
+        validation.check_positive("length", self.length)
+        validation.check_positive("width", self.width)
+        validation.check_int_at_least("window", self.window, 1)
+
+
+class VehicleState(NamedTuple):
+    """Environment state (a pytree; batch it with ``vmap``).
+
+    Attributes:
+      pose: ``(4,)`` ``[x, y, th, v]``.
+      piece: current track piece (int32), the start of the query window.
+      progress: arc length of the nearest track point (m).
+      t: steps taken (int32).
+      done: reached the goal or the step limit.
+      reached_goal: reached the goal.
+      nonfinite: a state became non-finite (the episode is invalid).
+    """
+
+    pose: Array
+    piece: Array
+    progress: Array
+    t: Array
+    done: Array
+    reached_goal: Array
+    nonfinite: Array
+
+
+class StepMetrics(NamedTuple):
+    """Per-step outputs of :meth:`VehicleTask.step` (scalars)."""
+
+    reward: Array
+    d_lat: Array
+    d_th: Array
+    d_vel: Array
+    collision: Array
+
+
+def _obb_overlap(cx, cy, c1, s1, hl, hw, obstacle: Array, xp=jnp) -> Array:
+    """Separating-axis test: vehicle rectangles (centre, cos/sin of yaw, half extents;
+    broadcast arrays) against one obstacle ``(5,)`` ``[cx, cy, half_length, half_width, yaw]``."""
+    ox, oy, ohl, ohw, oyaw = (obstacle[i] for i in range(5))
+    dx, dy = ox - cx, oy - cy
+    c2, s2 = xp.cos(oyaw), xp.sin(oyaw)
+    # relative rotation of the obstacle in the vehicle frame
+    cr, sr = c1 * c2 + s1 * s2, s1 * c2 - c1 * s2
+    acr, asr = xp.abs(cr), xp.abs(sr)
+    # offset in each box's frame
+    dv_x, dv_y = dx * c1 + dy * s1, -dx * s1 + dy * c1
+    do_x, do_y = dx * c2 + dy * s2, -dx * s2 + dy * c2
+    sep = (
+        (xp.abs(dv_x) > hl + ohl * acr + ohw * asr)
+        | (xp.abs(dv_y) > hw + ohl * asr + ohw * acr)
+        | (xp.abs(do_x) > ohl + hl * acr + hw * asr)
+        | (xp.abs(do_y) > ohw + hl * asr + hw * acr)
+    )
+    return ~sep
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleTask:
+    """A track plus the fixed vehicle parameters: reset, step, planning reward, observation.
+
+    Attributes:
+      track: the reference path and its obstacles.
+      params: the task constants.
+    """
+
+    track: tracks_lib.Track
+    params: VehicleParams = VehicleParams()
+
+    control_dim = 2
+
+    @property
+    def max_steps(self) -> int:
+        """Episode step limit."""
+        p = self.params
+        return int(np.ceil(p.max_steps_factor * self.track.length / (p.v_ref * p.dt)))
+
+    def _pieces(self) -> tracks_lib.Pieces:
+        return self.track.pieces()
+
+    def _obstacles(self) -> Array:
+        if not self.track.obstacles:
+            return jnp.zeros((0, 5), jnp.float32)
+        return jnp.asarray(np.stack([o.as_array() for o in self.track.obstacles]))
+
+    # -- controls ------------------------------------------------------------------
+    def to_physical(self, u: Array) -> Array:
+        """Normalized controls ``(..., 2)`` in ``[-1, 1]`` -> ``(a, w)`` in their bounds."""
+        lo = jnp.asarray([self.params.accel_bounds[0], self.params.yaw_rate_bounds[0]], jnp.float32)
+        hi = jnp.asarray([self.params.accel_bounds[1], self.params.yaw_rate_bounds[1]], jnp.float32)
+        return lo + (jnp.clip(u, -1.0, 1.0) + 1.0) * 0.5 * (hi - lo)
+
+    # -- episode -------------------------------------------------------------------
+    def reset(self, pose: Array | None = None) -> VehicleState:
+        """Start at the track's start pose with ``v = v_ref`` (or at ``pose`` ``[x, y, th, v]``)."""
+        if pose is None:
+            x, y, th = self.track.start
+            pose = jnp.asarray([x, y, th, self.params.v_ref], jnp.float32)
+        else:
+            pose = jnp.asarray(pose, jnp.float32)
+            self.check_pose(pose)
+        proj = tracks_lib.project(self._pieces(), pose[:2], 0, self.params.window)
+        return VehicleState(
+            pose=pose,
+            piece=proj.piece,
+            progress=proj.s,
+            t=jnp.int32(0),
+            done=jnp.bool_(False),
+            reached_goal=jnp.bool_(False),
+            nonfinite=jnp.bool_(False),
+        )
+
+    def check_pose(self, pose: Array) -> None:
+        """Raise :class:`~alpmbd.validation.InputError` for a pose off the map or not finite."""
+        if not validation.is_concrete(pose):
+            return
+        p = np.asarray(pose, float)
+        validation.check_shape("pose", p.shape, (4,))
+        xmin, xmax, ymin, ymax = self.track.bounds()
+        if not (np.all(np.isfinite(p)) and xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
+            raise validation.InputError(
+                f"initial pose {p.tolist()} is off the map: x must lie in [{xmin:.1f}, {xmax:.1f}] "
+                f"and y in [{ymin:.1f}, {ymax:.1f}] (m), all values finite."
+            )
+
+    def _reward_terms(self, x, y, th, v, c, sn, piece) -> tuple[Array, Array, Array, Array]:
+        """Reward and its terms at poses given as arrays of one shape (``c, sn`` = cos/sin ``th``)."""
+        p = self.params
+        frames = tracks_lib.piece_frames(self._pieces(), piece, p.window)
+        d_lat, d_th = tracks_lib.lateral_and_heading(frames, x, y, c, sn)
+        collision = self._collides(x, y, c, sn)
+        reward = -p.w_lat * d_lat - p.w_yaw * d_th**2 - p.w_v * (v - p.v_ref) ** 2 - p.w_col * collision
+        return reward, d_lat, d_th, collision
+
+    def _collides(self, x, y, c, sn) -> Array:
+        hit = jnp.zeros(jnp.shape(x), bool)
+        obstacles = self._obstacles()
+        for i in range(obstacles.shape[0]):
+            hit = hit | _obb_overlap(x, y, c, sn, self.params.length / 2, self.params.width / 2, obstacles[i])
+        return hit
+
+    def collides(self, pose: Array) -> Array:
+        """Footprint of poses ``(..., 4)`` overlaps any obstacle -> bool ``(...)``."""
+        th = pose[..., 2]
+        return self._collides(pose[..., 0], pose[..., 1], jnp.cos(th), jnp.sin(th))
+
+    def step(self, state: VehicleState, u: Array) -> tuple[VehicleState, StepMetrics]:
+        """Apply the normalized control ``u`` ``(2,)``; a finished episode stays as it is (reward 0)."""
+        p = self.params
+        a, w = self.to_physical(u)
+        x, y, th, v = state.pose
+        pose = jnp.stack([x + v * jnp.cos(th) * p.dt, y + v * jnp.sin(th) * p.dt, th + w * p.dt, v + a * p.dt])
+        proj = tracks_lib.project(self._pieces(), pose[:2], state.piece, p.window)
+        reward, d_lat, d_th, collision = self._reward_terms(
+            pose[0], pose[1], pose[2], pose[3], jnp.cos(pose[2]), jnp.sin(pose[2]), state.piece
+        )
+        nonfinite = ~jnp.all(jnp.isfinite(pose))
+        t = state.t + 1
+        reached = proj.s >= self.track.length - p.goal_tolerance
+        done = reached | (t >= self.max_steps) | nonfinite
+        new = VehicleState(
+            pose=pose,
+            piece=jnp.maximum(state.piece, proj.piece),
+            progress=proj.s,
+            t=t,
+            done=done,
+            reached_goal=reached,
+            nonfinite=nonfinite,
+        )
+        metrics = StepMetrics(reward=reward, d_lat=d_lat, d_th=d_th, d_vel=pose[3] - p.v_ref, collision=collision)
+        frozen = jax.tree_util.tree_map(lambda old, nw: jnp.where(state.done, old, nw), state, new)
+        zero = jax.tree_util.tree_map(lambda m: jnp.where(state.done, jnp.zeros_like(m), m), metrics)
+        return frozen, zero
+
+    # -- planning ------------------------------------------------------------------
+    def _rollout_arrays(self, pose: Array, U: Array) -> tuple[Array, ...]:
+        """``(x, y, th, v, cos th, sin th)`` after each control, each ``(N, H)``.
+
+        Closed form of the Euler recursion: cumulative sums over the horizon as one
+        matrix product with a triangular matrix (cheaper than ``cumsum`` on a CPU).
+        """
+        dt = self.params.dt
+        H = U.shape[-2]
+        a, w = jnp.moveaxis(self.to_physical(U), -1, 0)  # (N, H) each
+        tri = jnp.asarray(np.triu(np.ones((H, H), np.float32)) * dt)  # x @ tri = dt * cumsum(x)
+        th = pose[2] + w @ tri
+        v = pose[3] + a @ tri
+        sn, c = fastmath.sincos(th)
+        # positions use the heading and speed *before* each control
+        c_prev = jnp.concatenate([jnp.broadcast_to(jnp.cos(pose[2]), c[:, :1].shape), c[:, :-1]], axis=-1)
+        s_prev = jnp.concatenate([jnp.broadcast_to(jnp.sin(pose[2]), sn[:, :1].shape), sn[:, :-1]], axis=-1)
+        v_prev = jnp.concatenate([jnp.broadcast_to(pose[3], v[:, :1].shape), v[:, :-1]], axis=-1)
+        x = pose[0] + (v_prev * c_prev) @ tri
+        y = pose[1] + (v_prev * s_prev) @ tri
+        return x, y, th, v, c, sn
+
+    def rollout(self, pose: Array, U: Array) -> Array:
+        """Poses after each control: ``pose (4,)``, normalized ``U (N, H, 2)`` -> ``(N, H, 4)``."""
+        x, y, th, v, _, _ = self._rollout_arrays(pose, U)
+        return jnp.stack([x, y, th, v], axis=-1)
+
+    def plan_reward(self, state: VehicleState):
+        """The planner's batched reward at ``state``: ``(N, H, 2) -> (N,)`` mean per-step reward."""
+
+        def reward(U: Array) -> Array:
+            r, _, _, _ = self._reward_terms(*self._rollout_arrays(state.pose, U), state.piece)
+            return jnp.mean(r, axis=-1)
+
+        return reward
+
+    def observation(self, state: VehicleState) -> Array:
+        """Scheduler input ``(d_lat, d_th, d_vel, dx_obs, dy_obs)``, shape ``(5,)``.
+
+        ``(dx_obs, dy_obs)`` is the nearest obstacle's centre in the vehicle frame (m);
+        far away (100, 0) when the track has none.
+        """
+        proj = tracks_lib.project(self._pieces(), state.pose[:2], state.piece, self.params.window)
+        x, y, th, v = state.pose
+        obstacles = self._obstacles()
+        if obstacles.shape[0]:
+            dxw, dyw = obstacles[:, 0] - x, obstacles[:, 1] - y
+            nearest = jnp.argmin(dxw**2 + dyw**2)
+            dxw, dyw = dxw[nearest], dyw[nearest]
+            dx = jnp.cos(th) * dxw + jnp.sin(th) * dyw
+            dy = -jnp.sin(th) * dxw + jnp.cos(th) * dyw
+        else:
+            dx, dy = jnp.float32(100.0), jnp.float32(0.0)
+        d_th = tracks_lib.wrap_angle(th - proj.th_ref)
+        return jnp.stack([proj.d_lat, d_th, v - self.params.v_ref, dx, dy])
+
+
+def make_task(track: str, params: VehicleParams | None = None) -> VehicleTask:
+    """The vehicle task on a named track (``s``, ``oval``, ``eight``)."""
+    validation.check_choice("track", track, tuple(tracks_lib.TRACKS))
+    return VehicleTask(tracks_lib.TRACKS[track], params or VehicleParams())

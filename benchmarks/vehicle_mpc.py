@@ -1,0 +1,169 @@
+"""Benchmark: one LP-MBD vehicle control step (T=17, N=100, H=50) on the per-step path.
+
+Prints one JSON object with
+* the median / p95 latency of a control step after compile, for the counter-based noise
+  (default) and the plain ``jax.random`` (threefry) noise, and a straightforward NumPy
+  implementation of the same control step, run in the same process (ratios);
+* the latency for ``T`` in {5, 17, 30} (linear in ``T``);
+* where the time goes: the reward (rollout + scoring) and the noise of one level, each
+  timed alone inside a compiled loop;
+* solution quality: the mean episode reward on the S track for both noise sources;
+* peak resident memory of the process.
+
+    python benchmarks/vehicle_mpc.py [--repeats 200] [--episodes 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+from common import linear_fit, median_ms  # noqa: E402
+
+from alpmbd import methods, mpc, noise  # noqa: E402
+from alpmbd.tasks import tracks, vehicle  # noqa: E402
+
+N, H = 100, 50
+
+
+def numpy_step(
+    task: vehicle.VehicleTask, rng, pose: np.ndarray, plan: np.ndarray, T: int, sigma_max: float
+) -> np.ndarray:
+    """The same LP-MBD control step in NumPy (float32): rollout, reward, weights, update."""
+    p = task.params
+    lo = np.asarray([p.accel_bounds[0], p.yaw_rate_bounds[0]], np.float32)
+    hi = np.asarray([p.accel_bounds[1], p.yaw_rate_bounds[1]], np.float32)
+    pieces = task.track.pieces()
+    frames = tracks.piece_frames(pieces, 0, p.window)
+    frames = [tracks.PieceFrame(*(np.float32(v) for v in f)) for f in frames]  # NumPy scalars
+    obstacle = task.track.obstacles[0].as_array()
+    mean = plan.copy()
+    t_max = sigma_max / (1 + sigma_max)
+    for level in range(T - 1, 0, -1):
+        t = t_max * level / (T - 1)
+        sigma = t / (1 - t)
+        Y = np.clip(mean + sigma * rng.standard_normal((N, H, 2), dtype=np.float32), -1, 1)
+        u = lo + (Y + 1) * 0.5 * (hi - lo)
+        th = pose[2] + p.dt * np.cumsum(u[..., 1], axis=1)
+        v = pose[3] + p.dt * np.cumsum(u[..., 0], axis=1)
+        c, s = np.cos(th), np.sin(th)
+        c_prev = np.concatenate([np.full((N, 1), np.cos(pose[2])), c[:, :-1]], 1)
+        s_prev = np.concatenate([np.full((N, 1), np.sin(pose[2])), s[:, :-1]], 1)
+        v_prev = np.concatenate([np.full((N, 1), pose[3]), v[:, :-1]], 1)
+        x = pose[0] + p.dt * np.cumsum(v_prev * c_prev, axis=1)
+        y = pose[1] + p.dt * np.cumsum(v_prev * s_prev, axis=1)
+        d, d_th = tracks.lateral_and_heading(frames, x, y, c, s, xp=np)
+        hit = vehicle._obb_overlap(x, y, c, s, p.length / 2, p.width / 2, obstacle, xp=np)
+        r = (-p.w_lat * d - p.w_yaw * d_th**2 - p.w_v * (v - p.v_ref) ** 2 - p.w_col * hit).mean(axis=1)
+        std = r.std()
+        std = 1.0 if std < 1e-4 else std
+        logits = (r - r.mean()) / std / 0.1
+        w = np.exp(logits - logits.max())
+        w /= w.sum()
+        mean = np.einsum("n,nhu->hu", w, Y)
+    return mean
+
+
+def controller_latency(task, method, T, repeats) -> dict:
+    ctrl = mpc.Controller(task, mpc.MPCConfig(horizon=H, sampler=method.config))
+    state, plan = task.reset(), ctrl.initial_plan()
+    keys = iter(range(10**6))
+    return median_ms(
+        lambda: jax.block_until_ready(ctrl(jax.random.key(next(keys)), state, plan, T, method.schedule)[0]), repeats
+    )
+
+
+def per_level_us(fn, repeats: int, levels: int = 16) -> float:
+    """Median cost of ``fn(i)`` inside a compiled loop of ``levels`` iterations, per iteration (us)."""
+
+    @jax.jit
+    def loop():
+        return jax.lax.fori_loop(0, levels, lambda i, acc: acc + jnp.sum(fn(i)), jnp.float32(0.0))
+
+    return median_ms(lambda: jax.block_until_ready(loop()), repeats)["median_ms"] * 1e3 / levels
+
+
+def episode_reward(task, method, episodes: int) -> dict:
+    config = mpc.MPCConfig(horizon=H, sampler=method.config)
+    run = jax.jit(
+        jax.vmap(lambda k: mpc.run_episode(task, config, k, task.reset(), task.max_steps, 17, method.schedule))
+    )
+    ep = run(jax.random.split(jax.random.key(0), episodes))
+    valid = np.asarray(ep.valid)
+    rewards = [float(np.asarray(ep.metrics.reward)[i][valid[i]].sum()) for i in range(episodes)]
+    collisions = [int(np.asarray(ep.metrics.collision)[i][valid[i]].sum()) for i in range(episodes)]
+    return {
+        "mean": float(np.mean(rewards)),
+        "std": float(np.std(rewards)),
+        "per_seed": rewards,
+        "collisions": collisions,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=5)
+    args = parser.parse_args()
+
+    task = vehicle.make_task("s")
+    lp_counter = methods.lp_mbd(1.8, num_samples=N)
+    lp_threefry = methods.lp_mbd(1.8, num_samples=N, noise="threefry")
+
+    counter = controller_latency(task, lp_counter, 17, args.repeats)
+    threefry = controller_latency(task, lp_threefry, 17, args.repeats)
+    rng = np.random.default_rng(0)
+    pose = np.asarray(task.reset().pose)
+    plan = np.zeros((H, 2), np.float32)
+    numpy_t = median_ms(lambda: numpy_step(task, rng, pose, plan, 17, 1.8), max(10, args.repeats // 10))
+    by_T = {T: controller_latency(task, lp_counter, T, args.repeats // 2)["median_ms"] for T in (5, 17, 30)}
+
+    state = task.reset()
+    reward = task.plan_reward(state)
+    words = noise.key_words(jax.random.key(0))
+    U0 = jax.random.uniform(jax.random.key(1), (N, H, 2), minval=-1, maxval=1)
+    breakdown = {
+        "reward_us": per_level_us(lambda i: reward(U0 * (1.0 - 1e-3 * i)), args.repeats // 2),
+        "counter_noise_us": per_level_us(lambda i: noise.counter_normal(words, i, (N, H, 2)), args.repeats // 2),
+        "threefry_noise_us": per_level_us(
+            lambda i: noise.threefry_normal(jax.random.key(0), i, (N, H, 2)), args.repeats // 2
+        ),
+        "empty_loop_us": per_level_us(lambda i: U0[0, 0, 0] * i, args.repeats // 2),
+    }
+    quality = {
+        "counter": episode_reward(task, lp_counter, args.episodes),
+        "threefry": episode_reward(task, lp_threefry, args.episodes),
+    }
+    print(
+        json.dumps(
+            {
+                "benchmark": "vehicle_mpc",
+                "problem": {"method": "lp", "T": 17, "sigma_max": 1.8, "N": N, "H": H, "track": "s"},
+                "control_step_ms": {"counter_noise": counter, "threefry_noise": threefry, "numpy": numpy_t},
+                "ratios": {
+                    "numpy_over_jax_counter": numpy_t["median_ms"] / counter["median_ms"],
+                    "threefry_over_counter": threefry["median_ms"] / counter["median_ms"],
+                },
+                "target_2ms_met": counter["median_ms"] <= 2.0,
+                "latency_by_T_ms": by_T,
+                "latency_linear_fit": linear_fit(list(by_T), list(by_T.values())),
+                "per_level_breakdown": breakdown | {"levels_per_step": 16},
+                "episode_reward_s_track": quality,
+                "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                "machine": {"backend": jax.default_backend(), "cpu_count": os.cpu_count(), "jax": jax.__version__},
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
