@@ -109,7 +109,7 @@ class EpisodeResult(NamedTuple):
     """A whole episode, padded to the step limit (``valid`` marks the steps taken).
 
     Attributes:
-      poses: ``(S, ...)`` the task state after each step (the task's own pytree).
+      states: the task state after each step (the task's own pytree, leading axis ``S``).
       controls: ``(S, nu)`` applied (normalized) controls.
       metrics: the task's per-step metrics, leading axis ``S``.
       info: :class:`StepInfo` per step, leading axis ``S``.

@@ -114,3 +114,11 @@ def test_sampler_results_agree_in_quality_for_both_sources():
         finals[source] = np.mean(rewards)
     assert finals["counter"] > -0.1 and finals["threefry"] > -0.1
     assert abs(finals["counter"] - finals["threefry"]) < 0.05
+
+
+def test_erfinv_transform_is_standard_normal_too():
+    bits = noise.counter_bits(noise.level_words(noise.key_words(jax.random.key(11)), 0), (400_000,))
+    z = np.asarray(noise.bits_to_normal(bits))
+    n = z.size
+    assert abs(z.mean()) < 4 / math.sqrt(n) and abs(z.var() - 1) < 4 * math.sqrt(2 / n)
+    assert abs((z**4).mean() - 3) < 4 * math.sqrt(96 / n)

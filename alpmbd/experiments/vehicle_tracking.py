@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import time
 from pathlib import Path
 
@@ -274,6 +273,4 @@ def format_summary(payload: dict) -> str:
             f"{s['episode_reward']['n']} seeds; latency median {s['latency_median_ms']:.2f} ms, "
             f"p95 {s['latency_p95_ms']:.2f} ms"
         )
-    if not math.isfinite(s["latency_median_ms"]):
-        lines.append("latency: n/a")
     return "\n".join(lines)
