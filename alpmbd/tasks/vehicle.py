@@ -194,14 +194,19 @@ class VehicleTask:
                 f"and y in [{ymin:.1f}, {ymax:.1f}] (m), all values finite."
             )
 
-    def _reward_terms(self, x, y, th, v, c, sn, piece) -> tuple[Array, Array, Array, Array]:
-        """Reward and its terms at poses given as arrays of one shape (``c, sn`` = cos/sin ``th``)."""
+    def _reward_terms(self, x, y, th, v, c, sn, frames) -> tuple[Array, Array, Array, Array]:
+        """Reward and its terms at poses given as arrays of one shape (``c, sn`` = cos/sin ``th``).
+
+        ``frames``: the query window, :func:`alpmbd.tasks.tracks.piece_frames` at the current piece.
+        """
         p = self.params
-        frames = tracks_lib.piece_frames(self._pieces(), piece, p.window)
         d_lat, d_th = tracks_lib.lateral_and_heading(frames, x, y, c, sn)
         collision = self._collides(x, y, c, sn)
         reward = -p.w_lat * d_lat - p.w_yaw * d_th**2 - p.w_v * (v - p.v_ref) ** 2 - p.w_col * collision
         return reward, d_lat, d_th, collision
+
+    def _frames(self, piece: Array) -> list[tracks_lib.PieceFrame]:
+        return tracks_lib.piece_frames(self._pieces(), piece, self.params.window)
 
     def _collides(self, x, y, c, sn) -> Array:
         hit = jnp.zeros(jnp.shape(x), bool)
@@ -223,7 +228,7 @@ class VehicleTask:
         pose = jnp.stack([x + v * jnp.cos(th) * p.dt, y + v * jnp.sin(th) * p.dt, th + w * p.dt, v + a * p.dt])
         proj = tracks_lib.project(self._pieces(), pose[:2], state.piece, p.window)
         reward, d_lat, d_th, collision = self._reward_terms(
-            pose[0], pose[1], pose[2], pose[3], jnp.cos(pose[2]), jnp.sin(pose[2]), state.piece
+            pose[0], pose[1], pose[2], pose[3], jnp.cos(pose[2]), jnp.sin(pose[2]), self._frames(state.piece)
         )
         nonfinite = ~jnp.all(jnp.isfinite(pose))
         t = state.t + 1
@@ -273,8 +278,10 @@ class VehicleTask:
     def plan_reward(self, state: VehicleState):
         """The planner's batched reward at ``state``: ``(N, H, 2) -> (N,)`` mean per-step reward."""
 
+        frames = self._frames(state.piece)  # once per solve, outside the sampler's loop
+
         def reward(U: Array) -> Array:
-            r, _, _, _ = self._reward_terms(*self._rollout_arrays(state.pose, U), state.piece)
+            r, _, _, _ = self._reward_terms(*self._rollout_arrays(state.pose, U), frames)
             return jnp.mean(r, axis=-1)
 
         return reward
