@@ -6,6 +6,7 @@ Bad input ends with one sentence on stderr and exit status 2 (no traceback).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -114,9 +115,18 @@ def _cmd_numerics(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from alpmbd.experiments import generalization, table2
+
     out = Path(args.out) if args.out else _new_run_dir("demo")
-    print("alpmbd demo: VP-MBD vs LP-MBD on the paper's 1-D studies (quick scale)\n")
-    _run_numerics(True, None, out)
+    seeds = 2
+    print(f"alpmbd demo: ALP-MBD (shipped policy) vs VP-MBD and LP-MBD on the S track, {seeds} seeds\n")
+    payload = table2.run(table2.Table2Config(seeds=seeds), out / "table2", progress=not args.quiet)
+    print(table2.to_markdown(payload))
+    print("the same policy on the unseen oval track:")
+    gen = generalization.run(generalization.GeneralizationConfig(), out / "generalize", progress=not args.quiet)
+    print(generalization.format_analysis(gen))
+    print(f"\nresults: {out / 'table2' / 'table2.md'}, {out / 'table2' / 'table2.json'}")
+    print(f"figures: {out / 'table2' / 'table2.png'}, {out / 'generalize' / 'generalization.png'}")
     return 0
 
 
@@ -143,6 +153,62 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from alpmbd.experiments import train_scheduler as ts
+
+    if args.resume:
+        out = Path(args.resume)
+        state, rows = ts.train(ts.TrainConfig(), out, resume=True, progress=not args.quiet, extend_steps=args.steps)
+    else:
+        ppo_fields = {
+            k: v
+            for k, v in (("num_envs", args.envs), ("num_steps", args.rollout), ("seed", args.seed))
+            if v is not None
+        }
+        base = ts.TrainConfig()
+        config = ts.TrainConfig(
+            scheduler=args.scheduler,
+            track=args.track,
+            w_T=base.w_T if args.w_T is None else args.w_T,
+            ppo=dataclasses.replace(base.ppo, **ppo_fields),
+        )
+        if args.steps is not None:
+            config = ts.with_total_steps(config, args.steps)
+        out = Path(args.out) if args.out else _new_run_dir(f"train-{args.scheduler}")
+        state, rows = ts.train(config, out, progress=not args.quiet)
+    s = ts.summary(rows)
+    fmt = lambda d: ", ".join(f"{k}={'n/a' if v is None else f'{v:.3f}'}" for k, v in d.items())  # noqa: E731
+    print(f"trained {int(state.iteration)} iterations into {out}")
+    print(f"  first 5 iterations: {fmt(s['first'])}\n  last 5 iterations:  {fmt(s['last'])}")
+    print(f"policy: {out / 'policy.npz'} (+ policy.json)\ncurve:  {out / 'curve.csv'}, {out / 'curve.png'}")
+    return 0
+
+
+def _cmd_table2(args: argparse.Namespace) -> int:
+    from alpmbd.experiments import table2
+
+    defaults = table2.Table2Config()
+    config = table2.Table2Config(policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track)
+    out = Path(args.out) if args.out else _new_run_dir("table2")
+    payload = table2.run(config, out, progress=not args.quiet)
+    print(table2.to_markdown(payload))
+    print(f"results: {out / 'table2.json'}, {out / 'table2.md'}\nfigure:  {out / 'table2.png'}")
+    return 0
+
+
+def _cmd_generalize(args: argparse.Namespace) -> int:
+    from alpmbd.experiments import generalization, table2
+
+    config = generalization.GeneralizationConfig(
+        policy=args.policy or str(table2.SHIPPED_POLICY), track=args.track, seeds=args.seeds
+    )
+    out = Path(args.out) if args.out else _new_run_dir("generalize")
+    payload = generalization.run(config, out, progress=not args.quiet)
+    print(generalization.format_analysis(payload))
+    print(f"results: {out / 'generalization.json'}\nfigure:  {out / 'generalization.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``alpmbd`` (exposed for tests and docs)."""
     parser = argparse.ArgumentParser(prog="alpmbd", description=__doc__.splitlines()[0])
@@ -164,6 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")
     p.set_defaults(func=_cmd_numerics)
 
+    from alpmbd.experiments import numerics_2d
+
+    numerics_2d.add_subcommand(sub)
+
     p = sub.add_parser("vehicle", help="receding-horizon vehicle tracking with a fixed-schedule method")
     p.add_argument("--method", default="lp", help="vp, lp, mppi or cem [lp]")
     p.add_argument("--track", default="s", help="s, oval or eight [s]")
@@ -179,7 +249,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/vehicle-<time>]")
     p.set_defaults(func=_cmd_vehicle)
 
-    p = sub.add_parser("demo", help="the README's demo (quick 1-D study)")
+    p = sub.add_parser("train", help="train the ALP/AVP scheduler with PPO on the vehicle task")
+    p.add_argument("--scheduler", default="alp", help="alp or avp [alp]")
+    p.add_argument("--track", default="s", help="training track [s]")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="total environment steps (sets the iterations; with --resume, raises them)",
+    )
+    p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")
+    p.add_argument("--envs", type=int, default=None, help="parallel environments >= 1 [8]")
+    p.add_argument("--rollout", type=int, default=None, help="steps per environment per iteration >= 1 [64]")
+    p.add_argument("--seed", type=int, default=None, help="seed [0]")
+    p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default=None, metavar="DIR", help="run folder [runs/train-<scheduler>-<time>]")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("table2", help="the paper's Table II: VP-MBD, LP-MBD and ALP-MBD on the S track")
+    p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
+    p.add_argument("--track", default="s", help="track [s]")
+    p.add_argument("--seeds", type=int, default=5, help="episodes per method >= 1 [5]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/table2-<time>]")
+    p.set_defaults(func=_cmd_table2)
+
+    p = sub.add_parser("generalize", help="the S-trained ALP policy on an unseen track (oval)")
+    p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
+    p.add_argument("--track", default="oval", help="track [oval]")
+    p.add_argument("--seeds", type=int, default=1, help="episodes >= 1 [1]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/generalize-<time>]")
+    p.set_defaults(func=_cmd_generalize)
+
+    p = sub.add_parser("demo", help="the README's demo: ALP-MBD with the shipped policy on the S and oval tracks")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/demo-<time>]")
     p.set_defaults(func=_cmd_demo)
     return parser

@@ -33,6 +33,12 @@ def test_schedule_plot(tmp_path, capsys):
         (["schedule", "vp", "--T", "4", "--beta1", "1.2"], "beta1 must lie in (0, 1), got 1.2."),
         (["schedule", "vp", "--T", "4", "--sigma-max", "1"], "--sigma-max applies to the lp schedule"),
         (["numerics", "--seeds", "0", "--out", "unused"], "--seeds must be an integer >= 1, got 0."),
+        (["train", "--scheduler", "xyz", "--out", "unused"], "scheduler must be one of"),
+        (["train", "--w-T", "-1", "--out", "unused"], "w_T must be >= 0, got -1.0."),
+        (["train", "--resume", "no/such/run"], "does not exist"),
+        (["table2", "--policy", "no/such/policy", "--out", "unused"], "does not exist"),
+        (["table2", "--seeds", "0", "--out", "unused"], "seeds must be an integer >= 1, got 0."),
+        (["generalize", "--track", "moon", "--out", "unused"], "track must be one of"),
     ],
 )
 def test_bad_input_is_one_sentence_and_exit_2(argv, message, capsys):

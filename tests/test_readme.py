@@ -20,3 +20,14 @@ def test_readme_gives_exactly_two_setup_commands():
     block = re.search(r"## Set up and run.*?```bash\n(.*?)```", README.read_text(), re.S).group(1)
     commands = [line.split("#")[0].strip() for line in block.splitlines() if line.strip()]
     assert commands == ["make demo", "make test"]
+
+
+def test_readme_adaptive_example_runs():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    code = next(b for b in blocks if "AdaptiveController" in b)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)
+    info, policy = namespace["info"], namespace["policy"]
+    assert policy.space.T_min <= int(info.T) <= policy.space.T_max
+    assert policy.space.sigma_low <= float(info.sigma_max) <= policy.space.sigma_high
+    assert int(namespace["state"].t) == 5

@@ -63,3 +63,17 @@ def test_pieces_chain_continuously_and_the_eight_closes():
         assert float(p.s0[-1]) == pytest.approx(track.length, rel=1e-6)
     x, y, th = tracks.EIGHT_TRACK.goal()
     assert abs(x) < 1e-9 and abs(y) < 1e-9 and th == pytest.approx(math.pi / 4 + 0.0)
+
+
+def test_pose_at_walks_the_pieces_and_rejects_bad_arc_lengths():
+    from alpmbd.tasks.tracks import S_TRACK
+    from alpmbd.validation import InputError
+
+    assert S_TRACK.pose_at(0.0) == (*S_TRACK.start, 0)
+    x, y, th, piece = S_TRACK.pose_at(S_TRACK.length)
+    assert (x, y, th) == pytest.approx(S_TRACK.goal()) and piece == len(S_TRACK.segments) - 1
+    L0 = S_TRACK.segments[0][0]
+    x, y, th, piece = S_TRACK.pose_at(L0 + 1e-6)
+    assert piece == 1 and x == pytest.approx(L0, abs=1e-4)
+    with pytest.raises(InputError, match="arc length"):
+        S_TRACK.pose_at(-1.0)

@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import fastmath
+from alpmbd import fastmath, validation
 
 Array = jax.Array
 
@@ -95,6 +95,18 @@ class Track:
         for L, k in self.segments:
             x, y, th = _advance(x, y, th, L, k)
         return x, y, th
+
+    def pose_at(self, s: float) -> tuple[float, float, float, int]:
+        """Reference pose ``(x, y, yaw)`` at arc length ``s`` in ``[0, length]``, and its piece index."""
+        if not 0.0 <= s <= self.length:
+            raise validation.InputError(f"arc length s must lie in [0, {self.length:.2f}] m, got {s}.")
+        x, y, th = (float(v) for v in self.start)
+        for i, (L, k) in enumerate(self.segments):
+            if s <= L or i == len(self.segments) - 1:
+                return (*_advance(x, y, th, min(s, L), k), i)
+            x, y, th = _advance(x, y, th, L, k)
+            s -= L
+        raise AssertionError("unreachable")
 
     def sample_points(self, spacing: float = 0.2) -> np.ndarray:
         """Points along the path (for plots), shape ``(M, 2)``."""

@@ -1,0 +1,80 @@
+"""Save and load a trained scheduler policy: ``policy.npz`` (parameters) + ``policy.json``.
+
+``policy.json`` holds everything needed to rebuild the networks (action space, network
+config) and how the policy was made (training config, seed, the iteration it is from);
+the learning curve sits beside it as ``curve.csv``. No pickle anywhere.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import jax
+
+from alpmbd.adaptive import checkpoint
+from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
+from alpmbd.adaptive.spaces import ALPSpace, AVPSpace, Space
+from alpmbd.validation import InputError
+
+FORMAT_VERSION = 1
+SPACES = {"alp": ALPSpace, "avp": AVPSpace}
+
+
+def space_to_dict(space: Space) -> dict:
+    """``{"kind": "alp"|"avp", ...fields}``."""
+    return {"kind": space.kind, **dataclasses.asdict(space)}
+
+
+def space_from_dict(payload: dict) -> Space:
+    """Inverse of :func:`space_to_dict`."""
+    payload = dict(payload)
+    kind = payload.pop("kind", None)
+    if kind not in SPACES:
+        raise InputError(f"unknown scheduler kind {kind!r} in policy file; allowed: alp, avp.")
+    return SPACES[kind](**payload)
+
+
+def policy_config_from_dict(payload: dict) -> PolicyConfig:
+    """Rebuild a :class:`PolicyConfig` from JSON (lists back to tuples)."""
+    return PolicyConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in payload.items()})
+
+
+def save_policy(directory: str | Path, policy: SchedulerPolicy, params: Any, meta: dict) -> None:
+    """Write ``policy.npz`` and ``policy.json`` (``meta``: training config, seed, iteration...)."""
+    directory = Path(directory)
+    checkpoint.save_pytree(directory / "policy.npz", params)
+    checkpoint.save_json(
+        directory / "policy.json",
+        {
+            "format_version": FORMAT_VERSION,
+            "space": space_to_dict(policy.space),
+            "policy": dataclasses.asdict(policy.config),
+            **meta,
+        },
+    )
+
+
+def load_policy(directory: str | Path, expect_kind: str | None = None) -> tuple[SchedulerPolicy, Any, dict]:
+    """Read a saved policy folder; returns ``(policy, params, policy.json payload)``.
+
+    Raises:
+      InputError: missing/corrupt files, another format, or another scheduler kind than
+        ``expect_kind``.
+    """
+    directory = Path(directory)
+    meta = checkpoint.load_json(directory / "policy.json")
+    if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
+        raise InputError(f"{directory / 'policy.json'} is not an alpmbd policy file (format {FORMAT_VERSION}).")
+    try:
+        space = space_from_dict(meta["space"])
+        config = policy_config_from_dict(meta["policy"])
+    except (KeyError, TypeError) as err:
+        raise InputError(f"{directory / 'policy.json'} lacks a valid space/policy entry ({err}).") from None
+    if expect_kind is not None and space.kind != expect_kind:
+        raise InputError(f"policy in {directory} is a {space.kind} scheduler, expected {expect_kind}.")
+    policy = SchedulerPolicy(space, config)
+    template = policy.init(jax.random.PRNGKey(0))
+    params = checkpoint.load_pytree(directory / "policy.npz", template)
+    return policy, params, meta

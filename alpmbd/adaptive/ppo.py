@@ -1,0 +1,261 @@
+"""PPO for the scheduler (paper Algorithm 1), the whole iteration under one ``jit``.
+
+One iteration = ``num_steps`` steps of ``num_envs`` environments under ``vmap`` (each
+step samples ``(T, sigma_max)`` per environment, solves the MPC problem with it and
+applies the control), then GAE, then ``epochs`` x ``minibatches`` clipped-surrogate
+updates of the actor and critic (value loss, entropy bonus, global-norm clipping, Adam).
+The reward is the environment's compute-penalized one, ``r - w_T T / T_max``.
+
+Everything an iteration needs and changes lives in :class:`TrainState` (parameters,
+optimizer state, the environments' states, the PRNG key as raw ``uint32`` data and the
+iteration counter), so a checkpoint of it resumes training exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from alpmbd import validation
+from alpmbd.adaptive import distributions as dist_lib
+from alpmbd.adaptive.env import EnvState, SchedulerEnv
+from alpmbd.adaptive.policy import SchedulerPolicy
+
+Array = jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters.
+
+    Attributes:
+      num_envs: environments run side by side (vmap), >= 1.
+      num_steps: steps per environment per iteration, >= 1.
+      iterations: training iterations, >= 1.
+      epochs: passes over each iteration's data, >= 1.
+      minibatches: minibatches per epoch; must divide ``num_envs * num_steps``.
+      learning_rate: Adam step size, > 0.
+      gamma: discount in (0, 1].
+      gae_lambda: GAE lambda in [0, 1].
+      clip_eps: PPO ratio clip, > 0.
+      ent_coef: entropy bonus weight, >= 0.
+      vf_coef: value loss weight, >= 0.
+      max_grad_norm: global gradient-norm clip, > 0.
+      seed: seed of parameters, environments and actions.
+    """
+
+    num_envs: int = 8
+    num_steps: int = 64
+    iterations: int = 120
+    epochs: int = 8
+    minibatches: int = 4
+    learning_rate: float = 3e-3
+    gamma: float = 0.9
+    gae_lambda: float = 0.9
+    clip_eps: float = 0.2
+    ent_coef: float = 0.003
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("num_envs", "num_steps", "iterations", "epochs", "minibatches"):
+            validation.check_int_at_least(name, getattr(self, name), 1)
+        if (self.num_envs * self.num_steps) % self.minibatches:
+            raise validation.InputError(
+                f"minibatches={self.minibatches} must divide num_envs * num_steps = {self.num_envs * self.num_steps}."
+            )
+        validation.check_positive("learning_rate", self.learning_rate)
+        validation.check_half_open_interval("gamma", self.gamma, 0.0, 1.0)
+        if not 0.0 <= self.gae_lambda <= 1.0:
+            raise validation.InputError(f"gae_lambda must lie in [0, 1], got {self.gae_lambda}.")
+        validation.check_positive("clip_eps", self.clip_eps)
+        validation.check_positive("max_grad_norm", self.max_grad_norm)
+        if not (self.ent_coef >= 0 and self.vf_coef >= 0):
+            raise validation.InputError(f"ent_coef and vf_coef must be >= 0, got {self.ent_coef}, {self.vf_coef}.")
+
+    @property
+    def steps_per_iteration(self) -> int:
+        """Environment steps per iteration (all environments)."""
+        return self.num_envs * self.num_steps
+
+
+class TrainState(NamedTuple):
+    """Everything training carries from one iteration to the next."""
+
+    params: Any
+    opt_state: Any
+    env_state: EnvState
+    key: Array
+    iteration: Array
+
+
+class IterationMetrics(NamedTuple):
+    """Scalars of one iteration (means over its ``num_envs * num_steps`` steps)."""
+
+    reward: Array
+    task_reward: Array
+    T: Array
+    sigma_max: Array
+    num_clipped: Array
+    collisions: Array
+    episodes: Array
+    episode_task_return: Array
+    episode_return: Array
+    policy_loss: Array
+    value_loss: Array
+    entropy: Array
+    approx_kl: Array
+
+
+class _Batch(NamedTuple):
+    obs: Array
+    critic_in: Array
+    action: dist_lib.ScheduleAction
+    log_prob: Array
+    value: Array
+    advantage: Array
+    target: Array
+
+
+def make_optimizer(config: PPOConfig) -> optax.GradientTransformation:
+    """Global-norm clipping then Adam."""
+    return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.learning_rate, eps=1e-5))
+
+
+def init_state(env: SchedulerEnv, policy: SchedulerPolicy, config: PPOConfig) -> TrainState:
+    """Fresh parameters, optimizer state and environments for ``config.seed``."""
+    key = jax.random.PRNGKey(config.seed)
+    key, k_params, k_env = jax.random.split(key, 3)
+    params = policy.init(k_params)
+    env_state = jax.vmap(env.reset)(jax.random.split(k_env, config.num_envs))
+    return TrainState(params, make_optimizer(config).init(params), env_state, key, jnp.int32(0))
+
+
+def gae(rewards: Array, values: Array, dones: Array, last_value: Array, gamma: float, lam: float):
+    """Generalized advantage estimates, time-major.
+
+    Args:
+      rewards, values, dones: ``(S, E)``; ``dones[t]`` means the episode ended after step ``t``.
+      last_value: ``(E,)`` value of the state after the last step.
+
+    Returns:
+      ``(advantages, returns)``, each ``(S, E)``; ``returns = advantages + values``.
+    """
+    next_values = jnp.concatenate([values[1:], last_value[None]], axis=0)
+    not_done = 1.0 - dones.astype(jnp.float32)
+    deltas = rewards + gamma * next_values * not_done - values
+
+    def back(carry, x):
+        delta, nd = x
+        carry = delta + gamma * lam * nd * carry
+        return carry, carry
+
+    _, adv = jax.lax.scan(back, jnp.zeros_like(last_value), (deltas, not_done), reverse=True)
+    return adv, adv + values
+
+
+def ppo_loss(policy: SchedulerPolicy, config: PPOConfig, params: Any, batch: _Batch):
+    """Clipped surrogate + value loss - entropy bonus; returns ``(loss, (pl, vl, ent, kl))``."""
+    d = policy.dist(params, batch.obs)
+    logp = dist_lib.log_prob(d, batch.action)
+    ratio = jnp.exp(logp - batch.log_prob)
+    adv = (batch.advantage - batch.advantage.mean()) / (batch.advantage.std() + 1e-8)
+    pl = -jnp.mean(jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - config.clip_eps, 1 + config.clip_eps) * adv))
+    value = policy.value(params, batch.obs, batch.critic_in)
+    v_clipped = batch.value + jnp.clip(value - batch.value, -config.clip_eps, config.clip_eps)
+    vl = 0.5 * jnp.mean(jnp.maximum((value - batch.target) ** 2, (v_clipped - batch.target) ** 2))
+    ent = jnp.mean(dist_lib.entropy(d))
+    kl = jnp.mean((ratio - 1.0) - (logp - batch.log_prob))
+    return pl + config.vf_coef * vl - config.ent_coef * ent, (pl, vl, ent, kl)
+
+
+def make_iteration(env: SchedulerEnv, policy: SchedulerPolicy, config: PPOConfig):
+    """``iteration(state) -> (state, IterationMetrics)``: one rollout + update (pure; jit it)."""
+    optimizer = make_optimizer(config)
+
+    def env_step(carry, _):
+        params, env_state, key = carry
+        key, k_act = jax.random.split(key)
+        obs = jax.vmap(env.observe)(env_state)
+        critic_in = jax.vmap(env.critic_features)(env_state)
+        d = policy.dist(params, obs)
+        action = dist_lib.sample(k_act, d)
+        logp = dist_lib.log_prob(d, action)
+        value = policy.value(params, obs, critic_in)
+        env_state, tr = jax.vmap(env.step)(env_state, action)
+        return (params, env_state, key), (obs, critic_in, action, logp, value, tr)
+
+    def update_minibatch(carry, batch):
+        params, opt_state = carry
+        grad_fn = jax.value_and_grad(lambda p: ppo_loss(policy, config, p, batch), has_aux=True)
+        (_, aux), grads = grad_fn(params)
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), aux
+
+    def update_epoch(carry, key):
+        params, opt_state, batch = carry
+        n = config.steps_per_iteration
+        perm = jax.random.permutation(key, n)
+        shuffled = jax.tree_util.tree_map(lambda x: x[perm].reshape((config.minibatches, -1) + x.shape[1:]), batch)
+        (params, opt_state), aux = jax.lax.scan(update_minibatch, (params, opt_state), shuffled)
+        return (params, opt_state, batch), aux
+
+    def iteration(state: TrainState) -> tuple[TrainState, IterationMetrics]:
+        key, k_roll, k_upd = jax.random.split(state.key, 3)
+        (_, env_state, _), (obs, critic_in, action, logp, value, tr) = jax.lax.scan(
+            env_step, (state.params, state.env_state, k_roll), None, length=config.num_steps
+        )
+        last_value = policy.value(
+            state.params, jax.vmap(env.observe)(env_state), jax.vmap(env.critic_features)(env_state)
+        )
+        adv, target = gae(tr.reward, value, tr.done, last_value, config.gamma, config.gae_lambda)
+        flat = jax.tree_util.tree_map(
+            lambda x: x.reshape((config.steps_per_iteration,) + x.shape[2:]),
+            _Batch(obs, critic_in, action, logp, value, adv, target),
+        )
+        (params, opt_state, _), (pl, vl, ent, kl) = jax.lax.scan(
+            update_epoch, (state.params, state.opt_state, flat), jax.random.split(k_upd, config.epochs)
+        )
+        episodes = jnp.sum(tr.done)
+        safe = jnp.maximum(episodes, 1)
+        metrics = IterationMetrics(
+            reward=jnp.mean(tr.reward),
+            task_reward=jnp.mean(tr.task_reward),
+            T=jnp.mean(tr.T.astype(jnp.float32)),
+            sigma_max=jnp.mean(tr.sigma_max),
+            num_clipped=jnp.sum(tr.num_clipped),
+            collisions=jnp.sum(tr.collision),
+            episodes=episodes,
+            episode_task_return=jnp.where(episodes > 0, jnp.sum(tr.finished_task_return) / safe, jnp.nan),
+            episode_return=jnp.where(episodes > 0, jnp.sum(tr.finished_return) / safe, jnp.nan),
+            policy_loss=jnp.mean(pl),
+            value_loss=jnp.mean(vl),
+            entropy=jnp.mean(ent),
+            approx_kl=jnp.mean(kl),
+        )
+        return TrainState(params, opt_state, env_state, key, state.iteration + 1), metrics
+
+    return iteration
+
+
+def evaluate_policy(env: SchedulerEnv, policy: SchedulerPolicy, params: Any, key: Array, num_envs: int, num_steps: int):
+    """Mean augmented and task reward per step of ``params`` (sampled actions), for tests and curves.
+
+    Runs ``num_envs`` fresh environments for ``num_steps`` steps with the given raw key.
+    """
+    k_env, k_act = jax.random.split(key)
+    env_state = jax.vmap(env.reset)(jax.random.split(k_env, num_envs))
+
+    def one(carry, k):
+        obs = jax.vmap(env.observe)(carry)
+        action = dist_lib.sample(k, policy.dist(params, obs))
+        carry, tr = jax.vmap(env.step)(carry, action)
+        return carry, (tr.reward, tr.task_reward, tr.T)
+
+    _, (r, task_r, T) = jax.lax.scan(one, env_state, jax.random.split(k_act, num_steps))
+    return jnp.mean(r), jnp.mean(task_r), jnp.mean(T.astype(jnp.float32))

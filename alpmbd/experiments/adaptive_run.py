@@ -1,0 +1,120 @@
+"""Drive the vehicle with an adaptive scheduler on the per-step path, recording its choices.
+
+Shared by ``table2`` (the ALP-MBD row) and the generalization study: per step it records
+the pose, the task reward, the chosen ``T`` and ``sigma_max`` (and AVP's betas), how many
+action components were clipped, the distance to the nearest obstacle, the curvature of
+the reference piece the vehicle is on, and the latency of the whole step (policy forward
+pass + solve, after compile).
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import numpy as np
+
+from alpmbd.adaptive.controller import AdaptiveController
+from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks import vehicle
+
+
+def obstacle_distance(task: vehicle.VehicleTask, pose: np.ndarray) -> float:
+    """Distance (m) from the vehicle's centre to the nearest obstacle's boundary (0 inside); inf if none."""
+    best = float("inf")
+    for o in task.track.obstacles:
+        c, s = np.cos(o.yaw), np.sin(o.yaw)
+        dx, dy = pose[0] - o.cx, pose[1] - o.cy
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        ex, ey = max(abs(lx) - o.half_length, 0.0), max(abs(ly) - o.half_width, 0.0)
+        best = min(best, float(np.hypot(ex, ey)))
+    return best
+
+
+def drive_adaptive(task: vehicle.VehicleTask, controller: AdaptiveController, key: jax.Array, progress=None) -> dict:
+    """One episode; returns per-step arrays (``poses`` has one more row than the steps)."""
+    step = jax.jit(task.step)
+    pieces = task.track.pieces()
+    kappa = np.asarray(pieces.kappa)
+    state = task.reset()
+    plan = controller.initial_plan()
+    rec: dict[str, list] = {
+        k: []
+        for k in (
+            "rewards",
+            "d_lat",
+            "collisions",
+            "latency_ms",
+            "T",
+            "sigma_max",
+            "params",
+            "num_clipped",
+            "obstacle_distance",
+            "curvature",
+        )
+    }
+    poses = [np.asarray(state.pose)]
+    for t in range(task.max_steps):
+        pose = np.asarray(state.pose)
+        rec["obstacle_distance"].append(obstacle_distance(task, pose))
+        rec["curvature"].append(float(kappa[int(state.piece)]))
+        start = time.perf_counter()
+        u, plan, info = controller(jax.random.fold_in(key, t), state, plan)
+        jax.block_until_ready(u)
+        rec["latency_ms"].append((time.perf_counter() - start) * 1e3)
+        state, metrics = step(state, u)
+        poses.append(np.asarray(state.pose))
+        rec["rewards"].append(float(metrics.reward))
+        rec["d_lat"].append(float(metrics.d_lat))
+        rec["collisions"].append(bool(metrics.collision))
+        rec["T"].append(int(info.T))
+        rec["sigma_max"].append(float(info.sigma_max))
+        rec["params"].append(np.asarray(info.params).tolist())
+        rec["num_clipped"].append(int(info.num_clipped))
+        if progress is not None:
+            progress.update(1)
+        if bool(state.done):
+            break
+    out = {k: np.asarray(v) for k, v in rec.items()}
+    out.update(
+        poses=np.asarray(poses),
+        reached_goal=bool(state.reached_goal),
+        nonfinite=bool(state.nonfinite),
+        steps=int(state.t),
+    )
+    return out
+
+
+def correlation(a: np.ndarray, b: np.ndarray) -> float | None:
+    """Pearson correlation, ``None`` when either side is constant."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    a, b = a[ok], b[ok]
+    if len(a) < 3 or a.std() == 0 or b.std() == 0:
+        return None
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def plot_choices(track: tracks_lib.Track, episode: dict, path, title: str) -> None:
+    """Two panels: the driven trajectory coloured by the chosen ``T`` and by ``sigma_max``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from alpmbd.experiments.vehicle_tracking import _draw_track
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    xy = episode["poses"][1:, :2]
+    for ax, key, label, cmap in (
+        (axes[0], "T", "T (noise levels)", "viridis"),
+        (axes[1], "sigma_max", "sigma_max", "plasma"),
+    ):
+        _draw_track(ax, track)
+        sc = ax.scatter(xy[:, 0], xy[:, 1], c=episode[key], cmap=cmap, s=10, zorder=3)
+        fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
+        ax.set_title(f"{title}: coloured by {label}", fontsize=9)
+        ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,138 @@
+"""Generalization: the S-trained scheduler driving a track it never saw (paper Fig. ALP-MBD, oval).
+
+``alpmbd generalize [--policy DIR] [--track oval] [--seeds 1] --out DIR`` drives the policy's
+most likely actions on the per-step path and writes:
+
+* ``generalization.json`` -- per step of every seed: ``T``, ``sigma_max``, distance to the
+  obstacle (m, to its boundary), curvature of the reference piece, reward; and the numbers
+  that check the paper's claim: Pearson correlations of ``T`` and ``sigma_max`` with
+  obstacle proximity (``-distance``) and with ``|curvature|``, and the mean ``T``/``sigma_max``
+  near the obstacle (within ``near_m``) versus elsewhere, and on curves versus straights;
+* ``generalization.png`` -- the trajectory of seed 0 coloured by ``T`` and by ``sigma_max``;
+* ``config.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from alpmbd import validation
+from alpmbd.experiments import adaptive_run, table2
+from alpmbd.tasks import tracks as tracks_lib
+
+
+@dataclasses.dataclass(frozen=True)
+class GeneralizationConfig:
+    """The generalization run.
+
+    Attributes:
+      policy: folder of the trained policy.
+      track: the unseen track (``oval``).
+      seeds: episodes, >= 1.
+      near_m: "near the obstacle" means within this many metres of its boundary.
+      seed: base seed.
+    """
+
+    policy: str = str(table2.SHIPPED_POLICY)
+    track: str = "oval"
+    seeds: int = 1
+    near_m: float = 3.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        validation.check_int_at_least("seeds", self.seeds, 1)
+        validation.check_positive("near_m", self.near_m)
+
+
+def _split_means(values: np.ndarray, mask: np.ndarray) -> dict:
+    def m(x):
+        return float(np.mean(x)) if len(x) else None
+
+    return {"inside": m(values[mask]), "outside": m(values[~mask]), "n_inside": int(mask.sum())}
+
+
+def analyse(episodes: list[dict], near_m: float) -> dict:
+    """Correlations and split means over all steps of all episodes."""
+    T = np.concatenate([e["T"] for e in episodes]).astype(float)
+    sig = np.concatenate([e["sigma_max"] for e in episodes])
+    dist = np.concatenate([e["obstacle_distance"] for e in episodes])
+    curv = np.abs(np.concatenate([e["curvature"] for e in episodes]))
+    near = dist <= near_m
+    curved = curv > 1e-6
+    return {
+        "corr_T_vs_obstacle_proximity": adaptive_run.correlation(T, -dist),
+        "corr_sigma_vs_obstacle_proximity": adaptive_run.correlation(sig, -dist),
+        "corr_T_vs_abs_curvature": adaptive_run.correlation(T, curv),
+        "corr_sigma_vs_abs_curvature": adaptive_run.correlation(sig, curv),
+        "T_near_obstacle_vs_elsewhere": _split_means(T, near),
+        "sigma_near_obstacle_vs_elsewhere": _split_means(sig, near),
+        "T_on_curves_vs_straights": _split_means(T, curved),
+        "sigma_on_curves_vs_straights": _split_means(sig, curved),
+    }
+
+
+def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
+    """Drive, analyse and write the files into ``out``."""
+    t2 = table2.Table2Config(policy=config.policy, track=config.track, seeds=config.seeds, seed=config.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
+    row, episodes = table2.run_adaptive(t2, config.track, progress)
+    payload = {
+        "config": dataclasses.asdict(config),
+        "summary": {k: v for k, v in row.items() if k != "per_seed"},
+        "per_seed": row["per_seed"],
+        "analysis": analyse(episodes, config.near_m),
+        "steps": [
+            {
+                "T": e["T"].tolist(),
+                "sigma_max": [round(float(s), 5) for s in e["sigma_max"]],
+                "obstacle_distance_m": [round(float(d), 4) for d in e["obstacle_distance"]],
+                "curvature": [float(c) for c in e["curvature"]],
+                "reward": [round(float(r), 5) for r in e["rewards"]],
+                "xy": np.round(e["poses"][1:, :2], 4).tolist(),
+            }
+            for e in episodes
+        ],
+    }
+    (out / "generalization.json").write_text(json.dumps(payload, indent=2, allow_nan=False))
+    adaptive_run.plot_choices(
+        tracks_lib.TRACKS[config.track],
+        episodes[0],
+        out / "generalization.png",
+        f"{row['method']} (trained on 's') on unseen '{config.track}'",
+    )
+    return payload
+
+
+def format_analysis(payload: dict) -> str:
+    """Human-readable summary of the claim's numbers."""
+    a = payload["analysis"]
+
+    def f(x):
+        return "n/a" if x is None else f"{x:+.3f}"
+
+    def split(d, digits=2):
+        ins = "n/a" if d["inside"] is None else f"{d['inside']:.{digits}f}"
+        outs = "n/a" if d["outside"] is None else f"{d['outside']:.{digits}f}"
+        return f"{ins} vs {outs} ({d['n_inside']} steps inside)"
+
+    s = payload["summary"]
+    rew = s["episode_reward"]
+    return "\n".join(
+        [
+            f"{s['method']} on '{payload['config']['track']}': reward {rew['mean']:.2f} ± {rew['std']:.2f}, "
+            f"collisions {s['collisions']}, reached goal {s['reached_goal']}/{rew['n']}",
+            f"  corr(T, obstacle proximity) = {f(a['corr_T_vs_obstacle_proximity'])}, "
+            f"corr(sigma_max, obstacle proximity) = {f(a['corr_sigma_vs_obstacle_proximity'])}",
+            f"  corr(T, |curvature|) = {f(a['corr_T_vs_abs_curvature'])}, "
+            f"corr(sigma_max, |curvature|) = {f(a['corr_sigma_vs_abs_curvature'])}",
+            f"  mean T near obstacle vs elsewhere: {split(a['T_near_obstacle_vs_elsewhere'])}",
+            f"  mean sigma_max near obstacle vs elsewhere: {split(a['sigma_near_obstacle_vs_elsewhere'])}",
+            f"  mean T on curves vs straights: {split(a['T_on_curves_vs_straights'])}",
+        ]
+    )

@@ -1,0 +1,230 @@
+"""Paper Table II: VP-MBD, LP-MBD and ALP-MBD on the S track (``alpmbd table2``).
+
+VP-MBD (``T=17``, ``beta0=1e-4, beta1=1e-2``) and LP-MBD (``T=17, sigma_max=1.8``) run with
+their fixed schedules; ALP-MBD runs with a trained scheduler policy (the shipped one by
+default) choosing ``(T, sigma_max)`` at every step (its most likely action). Same task,
+``N = 100``, ``H = 50`` and seeds for all three; every method on the per-step path, the
+runtime being the median latency of a control step after compile (ALP's includes the
+policy forward pass, in the same compiled call).
+
+Writes ``table2.md``, ``table2.json``, ``table2.png`` (ALP-MBD's trajectory coloured by
+``T`` and by ``sigma_max``) and ``config.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from alpmbd import mpc, sampler, validation
+from alpmbd.adaptive.controller import AdaptiveController
+from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.experiments import adaptive_run, vehicle_tracking
+from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks import vehicle
+
+SHIPPED_POLICY = Path(__file__).resolve().parent.parent / "policies" / "alp-s"
+"""The trained ALP policy that ships with the package (made by ``alpmbd train``)."""
+
+PAPER_TABLE2 = [
+    {"method": "VP-MBD", "T": "17", "sigma_max": "-", "reward": "-3498 ± 116", "runtime_ms": "38.3"},
+    {"method": "LP-MBD", "T": "17", "sigma_max": "1.8", "reward": "-3465 ± 147", "runtime_ms": "36.9"},
+    {
+        "method": "ALP-MBD",
+        "T": "16.9 ± 1.14",
+        "sigma_max": "1.82 ± 0.18",
+        "reward": "-3342 ± 128",
+        "runtime_ms": "45.5",
+    },
+]
+"""The paper's Table II as printed (its own reward weights and track; PyTorch on an RTX 4090)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Table2Config:
+    """The Table II evaluation.
+
+    Attributes:
+      policy: folder of the ALP policy (``policy.npz`` + ``policy.json``).
+      track: evaluation track.
+      seeds: episodes per method, >= 1.
+      T: fixed methods' noise levels.
+      sigma_max: LP-MBD's top std.
+      beta0, beta1: VP-MBD's schedule.
+      num_samples, horizon, temperature: the sampler, identical for all methods.
+      deterministic: ALP uses its most likely action (else it samples).
+      seed: base seed; episode ``i`` of every method uses ``key(seed + i)``.
+    """
+
+    policy: str = str(SHIPPED_POLICY)
+    track: str = "s"
+    seeds: int = 5
+    T: int = 17
+    sigma_max: float = 1.8
+    beta0: float = 1e-4
+    beta1: float = 1e-2
+    num_samples: int = 100
+    horizon: int = 50
+    temperature: float = 0.1
+    deterministic: bool = True
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        validation.check_int_at_least("seeds", self.seeds, 1)
+        validation.check_int_at_least("T", self.T, 2)
+
+
+def _mean_std(values) -> dict:
+    vals = [float(v) for v in values if v is not None]
+    if not vals:
+        return {"mean": None, "std": None, "n": 0}
+    return {"mean": float(np.mean(vals)), "std": float(np.std(vals)), "n": len(vals)}
+
+
+def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tuple[dict, list[dict]]:
+    """ALP-MBD (the policy of ``config.policy``) on ``track``; returns the row and the raw episodes."""
+    from tqdm import tqdm
+
+    policy, params, meta = load_policy(config.policy)
+    task = vehicle.make_task(track)
+    mpc_config = mpc.MPCConfig(
+        horizon=config.horizon,
+        sampler=sampler.SamplerConfig(num_samples=config.num_samples, temperature=config.temperature),
+    )
+    controller = AdaptiveController(task, mpc_config, policy, params, deterministic=config.deterministic)
+    episodes = []
+    with tqdm(total=config.seeds * task.max_steps, desc=f"alp on {track}", disable=not progress, unit="step") as bar:
+        for i in range(config.seeds):
+            episodes.append(adaptive_run.drive_adaptive(task, controller, jax.random.key(config.seed + i), bar))
+    per_seed = [vehicle_tracking.summarize(e) for e in episodes]
+    T_all = np.concatenate([e["T"] for e in episodes])
+    sig_all = np.concatenate([e["sigma_max"] for e in episodes])
+    lat = np.concatenate([e["latency_ms"][1:] for e in episodes])
+    row = {
+        "method": f"{policy.space.kind.upper()}-MBD",
+        "T": _mean_std(T_all),
+        "sigma_max": _mean_std(sig_all),
+        "episode_reward": _mean_std([r["episode_reward"] for r in per_seed]),
+        "collisions": int(sum(r["collisions"] for r in per_seed)),
+        "reached_goal": int(sum(r["reached_goal"] for r in per_seed)),
+        "nonfinite_episodes": int(sum(r["nonfinite"] for r in per_seed)),
+        "clipped_actions": int(sum(int(e["num_clipped"].sum()) for e in episodes)),
+        "runtime_ms": float(np.median(lat)),
+        "runtime_p95_ms": float(np.percentile(lat, 95)),
+        "per_seed": per_seed,
+        "policy": {"path": str(config.policy), "iteration": meta.get("iteration"), "seed": meta.get("seed")},
+        "compiles": controller.trace_count,
+    }
+    return row, episodes
+
+
+def _fixed_row(config: Table2Config, method: str, progress: bool) -> dict:
+    run_config = vehicle_tracking.VehicleRunConfig(
+        method=method,
+        track=config.track,
+        T=config.T,
+        sigma_max=config.sigma_max,
+        beta0=config.beta0,
+        beta1=config.beta1,
+        seeds=config.seeds,
+        num_samples=config.num_samples,
+        horizon=config.horizon,
+        temperature=config.temperature,
+        seed=config.seed,
+    )
+    payload, _ = vehicle_tracking.run(run_config, progress)
+    s = payload["summary"]
+    return {
+        "method": f"{method.upper()}-MBD",
+        "T": {"mean": float(config.T), "std": 0.0, "n": config.seeds},
+        "sigma_max": {"mean": config.sigma_max, "std": 0.0, "n": config.seeds} if method == "lp" else None,
+        "episode_reward": s["episode_reward"],
+        "collisions": int(sum(r["collisions"] for r in payload["per_seed"])),
+        "reached_goal": s["reached_goal"],
+        "nonfinite_episodes": s["nonfinite_episodes"],
+        "clipped_actions": 0,
+        "runtime_ms": s["latency_median_ms"],
+        "runtime_p95_ms": s["latency_p95_ms"],
+        "per_seed": payload["per_seed"],
+        "compiles": payload["compiles"],
+    }
+
+
+def _fmt(stat: dict | None, digits: int, with_std: bool) -> str:
+    if stat is None or stat["mean"] is None:
+        return "-"
+    if with_std:
+        return f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}"
+    return f"{stat['mean']:.{digits}f}"
+
+
+def to_markdown(payload: dict) -> str:
+    """``table2.md``: our table, then the paper's in a separate labelled block."""
+    rows = payload["rows"]
+    best = max(rows, key=lambda r: -np.inf if r["episode_reward"]["mean"] is None else r["episode_reward"]["mean"])
+    fastest = min(rows, key=lambda r: r["runtime_ms"])
+    lines = [
+        f"# Table II: average single-episode reward on track '{payload['config']['track']}' "
+        f"({payload['config']['seeds']} seeds, N={payload['config']['num_samples']}, H={payload['config']['horizon']})",
+        "",
+        "| Methods | Steps T | sigma_max | Reward | Runtime [ms] | Collisions |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        adaptive = r["method"] not in ("VP-MBD", "LP-MBD")
+        reward = _fmt(r["episode_reward"], 2, True)
+        runtime = f"{r['runtime_ms']:.2f}"
+        if r is best:
+            reward = f"**{reward}**"
+        if r is fastest:
+            runtime = f"**{runtime}**"
+        lines.append(
+            f"| {r['method']} | {_fmt(r['T'], 2 if adaptive else 0, adaptive)} | "
+            f"{_fmt(r['sigma_max'], 2, adaptive)} | {reward} | {runtime} | {r['collisions']} |"
+        )
+    lines += [
+        "",
+        "Reward: the task's episode reward (no compute penalty), mean ± std over seeds. T and sigma_max of the",
+        "adaptive row: mean ± std over all control steps of all seeds. Runtime: median per control step after",
+        "compile on this machine (the adaptive row includes the policy forward pass).",
+        "",
+        "## The paper's Table II (as printed; its own reward weights and track, PyTorch on an RTX 4090)",
+        "",
+        "| Methods | Steps T | sigma_max | Reward | Runtime [ms] |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for r in PAPER_TABLE2:
+        lines.append(f"| {r['method']} | {r['T']} | {r['sigma_max']} | {r['reward']} | {r['runtime_ms']} |")
+    return "\n".join(lines) + "\n"
+
+
+def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
+    """Evaluate the three methods and write the table files into ``out``."""
+    load_policy(config.policy)  # fail early on a bad policy folder, before any work
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
+    rows = [_fixed_row(config, "vp", progress), _fixed_row(config, "lp", progress)]
+    alp_row, episodes = run_adaptive(config, config.track, progress)
+    rows.append(alp_row)
+    rewards = {r["method"]: r["episode_reward"]["mean"] for r in rows}
+    adaptive = alp_row["method"]
+    payload = {
+        "config": dataclasses.asdict(config),
+        "rows": rows,
+        "adaptive_beats_fixed": {
+            other: (rewards[adaptive] is not None and rewards[other] is not None and rewards[adaptive] > rewards[other])
+            for other in ("VP-MBD", "LP-MBD")
+        },
+        "paper": PAPER_TABLE2,
+    }
+    (out / "table2.json").write_text(json.dumps(payload, indent=2, allow_nan=False))
+    (out / "table2.md").write_text(to_markdown(payload))
+    adaptive_run.plot_choices(
+        tracks_lib.TRACKS[config.track], episodes[0], out / "table2.png", f"{adaptive} on '{config.track}', seed 0"
+    )
+    return payload

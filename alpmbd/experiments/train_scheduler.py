@@ -1,0 +1,311 @@
+"""``alpmbd train``: PPO training of the ALP/AVP scheduler on the vehicle task (paper Alg. 1).
+
+A run folder holds::
+
+    config.json       the full TrainConfig (what ``--resume`` rebuilds everything from)
+    checkpoint.npz    the whole TrainState (params, optimizer, environments, key, iteration)
+    curve.csv/.png    the learning curve, one row per iteration
+    policy.npz/.json  the latest policy alone (what ``table2``/the demo load)
+
+Checkpoints are written atomically every ``checkpoint_every`` iterations, at the end and
+when interrupted (Ctrl-C), so ``--resume DIR`` continues exactly where the run stopped:
+a resumed run produces the same parameters, bit for bit, as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+
+from alpmbd import mpc, sampler, validation
+from alpmbd.adaptive import checkpoint, policy_io, ppo
+from alpmbd.adaptive.env import SchedulerEnv
+from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
+from alpmbd.adaptive.spaces import ALPSpace, AVPSpace
+from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks import vehicle
+
+SCHEDULERS = ("alp", "avp")
+CURVE_FIELDS = ("iteration", "env_steps", "wall_s") + ppo.IterationMetrics._fields
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """One scheduler-training run.
+
+    Attributes:
+      scheduler: ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
+      track: training track (``s``).
+      w_T: compute-penalty weight of ``r - w_T T / T_max``, >= 0.
+      T_min, T_max: range of ``T``.
+      start_lateral: training starts shifted sideways by up to this many metres.
+      start_heading: and rotated by up to this many radians.
+      start_span: episodes start anywhere in the first ``start_span`` fraction of the track.
+      start_speed_min: at a speed between ``start_speed_min * v_ref`` and ``v_ref``.
+      num_samples: ``N`` of every MPC solve.
+      horizon: ``H`` of every MPC solve.
+      temperature: the sampler's weighting temperature.
+      hidden: hidden widths of the actor and critic MLPs.
+      checkpoint_every: iterations between checkpoints, >= 1.
+      ppo: the PPO hyperparameters (``ppo.seed`` is the run's seed).
+    """
+
+    scheduler: str = "alp"
+    track: str = "s"
+    w_T: float = 0.02
+    T_min: int = 2
+    T_max: int = 30
+    start_lateral: float = 0.3
+    start_heading: float = 0.1
+    start_span: float = 0.7
+    start_speed_min: float = 0.2
+    num_samples: int = 100
+    horizon: int = 50
+    temperature: float = 0.1
+    hidden: tuple[int, ...] = (64, 64)
+    checkpoint_every: int = 5
+    ppo: ppo.PPOConfig = ppo.PPOConfig()
+
+    def __post_init__(self) -> None:
+        validation.check_choice("scheduler", self.scheduler, SCHEDULERS)
+        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        validation.check_int_at_least("num_samples", self.num_samples, 1)
+        validation.check_int_at_least("checkpoint_every", self.checkpoint_every, 1)
+        if not self.w_T >= 0:
+            raise validation.InputError(f"w_T must be >= 0, got {self.w_T}.")
+        self.space()  # range checks of T_min/T_max
+        self.policy_config()
+
+    def space(self) -> ALPSpace | AVPSpace:
+        """The action space this run learns over."""
+        cls = ALPSpace if self.scheduler == "alp" else AVPSpace
+        return cls(T_min=self.T_min, T_max=self.T_max)
+
+    def policy_config(self) -> PolicyConfig:
+        """The networks' config."""
+        return PolicyConfig(hidden=tuple(self.hidden))
+
+    def build(self) -> tuple[SchedulerEnv, SchedulerPolicy]:
+        """The training environment and the policy."""
+        task = vehicle.make_task(self.track)
+        mpc_config = mpc.MPCConfig(
+            horizon=self.horizon,
+            sampler=sampler.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature),
+        )
+        env = SchedulerEnv(
+            task,
+            mpc_config,
+            self.space(),
+            self.w_T,
+            self.start_lateral,
+            self.start_heading,
+            self.start_span,
+            self.start_speed_min,
+        )
+        return env, SchedulerPolicy(self.space(), self.policy_config())
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, payload: dict) -> TrainConfig:
+        """Inverse of :meth:`to_dict` (unknown keys are an error)."""
+        payload = dict(payload)
+        try:
+            ppo_cfg = ppo.PPOConfig(**payload.pop("ppo", {}))
+            if "hidden" in payload:
+                payload["hidden"] = tuple(payload["hidden"])
+            return cls(ppo=ppo_cfg, **payload)
+        except TypeError as err:
+            raise validation.InputError(f"config.json is not a training config of this version ({err}).") from None
+
+
+def with_total_steps(config: TrainConfig, steps: int) -> TrainConfig:
+    """The config with ``iterations`` = enough iterations for ``steps`` environment steps."""
+    validation.check_int_at_least("--steps", steps, 1)
+    iterations = math.ceil(steps / config.ppo.steps_per_iteration)
+    return dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, iterations=iterations))
+
+
+def _curve_row(iteration: int, env_steps: int, wall_s: float, metrics: ppo.IterationMetrics) -> dict:
+    row = {"iteration": iteration, "env_steps": env_steps, "wall_s": round(wall_s, 3)}
+    for name, value in metrics._asdict().items():
+        v = float(value)
+        row[name] = None if not math.isfinite(v) else v
+    return row
+
+
+def _write_curve(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CURVE_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    data = buf.getvalue().encode()
+    checkpoint._atomic_write(path, lambda f: f.write(data))
+
+
+def read_curve(path: Path) -> list[dict]:
+    """Rows of a ``curve.csv`` (numbers as floats, empty cells as ``None``)."""
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{k: (float(v) if v not in ("", None) else None) for k, v in r.items()} for r in rows]
+
+
+def plot_curve(rows: list[dict], path: Path, title: str) -> None:
+    """Learning curve: episode task/augmented return, mean T and sigma_max per iteration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    it = np.array([r["iteration"] for r in rows])
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.3))
+    for key, label in (("episode_task_return", "task return"), ("episode_return", "augmented return")):
+        vals = np.array([np.nan if r[key] is None else r[key] for r in rows])
+        ok = np.isfinite(vals)
+        axes[0].plot(it[ok], vals[ok], ".-", label=label)
+    axes[0].set_ylabel("episode return")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(it, [r["reward"] for r in rows], label="augmented")
+    axes[1].plot(it, [r["task_reward"] for r in rows], label="task")
+    axes[1].set_ylabel("mean reward per step")
+    axes[1].legend(fontsize=8)
+    axes[2].plot(it, [r["T"] for r in rows], color="tab:purple", label="mean T")
+    axes[2].set_ylabel("mean T")
+    twin = axes[2].twinx()
+    twin.plot(it, [r["sigma_max"] for r in rows], color="tab:orange", label="mean sigma_max")
+    twin.set_ylabel("mean top std")
+    for ax in axes:
+        ax.set_xlabel("iteration")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _save(out: Path, config: TrainConfig, policy: SchedulerPolicy, state: ppo.TrainState, rows: list[dict]) -> None:
+    """Curve, policy and checkpoint, each atomic; the checkpoint last (resume trusts it)."""
+    iteration = int(state.iteration)
+    _write_curve(out / "curve.csv", rows[:iteration])
+    meta = {
+        "train_config": config.to_dict(),
+        "seed": config.ppo.seed,
+        "iteration": iteration,
+        "env_steps": iteration * config.ppo.steps_per_iteration,
+    }
+    policy_io.save_policy(out, policy, state.params, meta)
+    checkpoint.save_pytree(out / "checkpoint.npz", state)
+
+
+def train(
+    config: TrainConfig,
+    out: Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+    extend_steps: int | None = None,
+) -> tuple[ppo.TrainState, list[dict]]:
+    """Train (or continue training) into ``out``; returns the final state and the curve rows.
+
+    Args:
+      config: the run's config (with ``resume``, the one in ``out/config.json`` is used).
+      out: run folder.
+      resume: continue from ``out/checkpoint.npz``.
+      progress: show a progress bar.
+      stop_after: stop (with a checkpoint) after this many iterations in total, as if
+        interrupted; for tests and for splitting long runs.
+      extend_steps: with ``resume``, raise the run's total to this many environment steps
+        (``config.json`` is updated; a run extended this way equals one started with the
+        larger total, because every iteration depends only on the state before it).
+    """
+    from tqdm import tqdm
+
+    out = Path(out)
+    if resume:
+        config = TrainConfig.from_dict(checkpoint.load_json(out / "config.json"))
+        if extend_steps is not None:
+            extended = with_total_steps(config, extend_steps)
+            if extended.ppo.iterations < config.ppo.iterations:
+                raise validation.InputError(
+                    f"--steps {extend_steps} is below the run's total of "
+                    f"{config.ppo.iterations * config.ppo.steps_per_iteration} steps; it can only be raised."
+                )
+            config = extended
+    env, policy = config.build()
+    iteration_fn = jax.jit(ppo.make_iteration(env, policy, config.ppo))
+    state = ppo.init_state(env, policy, config.ppo)
+    rows: list[dict] = []
+    if resume:
+        state = checkpoint.load_pytree(out / "checkpoint.npz", state)
+        rows = read_curve(out / "curve.csv")[: int(state.iteration)]
+        if len(rows) != int(state.iteration):
+            raise validation.InputError(
+                f"{out / 'curve.csv'} has {len(rows)} rows but the checkpoint is at iteration {int(state.iteration)}."
+            )
+        if extend_steps is not None:
+            checkpoint.save_json(out / "config.json", config.to_dict())
+    else:
+        if (out / "checkpoint.npz").exists():
+            raise validation.InputError(f"{out} already holds a training run; use --resume {out} or another --out.")
+        out.mkdir(parents=True, exist_ok=True)
+        checkpoint.save_json(out / "config.json", config.to_dict())
+    total = config.ppo.iterations if stop_after is None else min(stop_after, config.ppo.iterations)
+    start_wall = time.perf_counter() - (rows[-1]["wall_s"] if rows else 0.0)
+    done_since_save = 0
+    bar = tqdm(
+        total=config.ppo.iterations,
+        initial=int(state.iteration),
+        desc=f"train {config.scheduler}",
+        unit="it",
+        disable=not progress,
+    )
+    try:
+        while int(state.iteration) < total:
+            state, metrics = iteration_fn(state)
+            it = int(state.iteration)
+            rows.append(_curve_row(it, it * config.ppo.steps_per_iteration, time.perf_counter() - start_wall, metrics))
+            done_since_save += 1
+            ret = float(metrics.episode_task_return)
+            bar.set_postfix(
+                T=f"{float(metrics.T):.1f}",
+                sigma=f"{float(metrics.sigma_max):.2f}",
+                ret="-" if not math.isfinite(ret) else f"{ret:.1f}",
+            )
+            bar.update(1)
+            if done_since_save >= config.checkpoint_every:
+                _save(out, config, policy, state, rows)
+                done_since_save = 0
+    except KeyboardInterrupt:
+        if done_since_save:
+            _save(out, config, policy, state, rows)
+        bar.close()
+        raise
+    bar.close()
+    if done_since_save or not (out / "checkpoint.npz").exists():
+        _save(out, config, policy, state, rows)
+    plot_curve(rows, out / "curve.png", f"{config.scheduler.upper()}-MBD PPO on track '{config.track}'")
+    return state, rows
+
+
+def summary(rows: list[dict], last: int = 5) -> dict[str, Any]:
+    """Mean of the first and last ``last`` iterations' metrics (for the CLI)."""
+
+    def mean(sel, key):
+        vals = [r[key] for r in sel if r[key] is not None]
+        return float(np.mean(vals)) if vals else None
+
+    first, final = rows[:last], rows[-last:]
+    keys = ("reward", "task_reward", "T", "sigma_max", "episode_task_return")
+    return {"first": {k: mean(first, k) for k in keys}, "last": {k: mean(final, k) for k in keys}}

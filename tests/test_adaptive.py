@@ -1,0 +1,284 @@
+"""The adaptive scheduler: distributions, action spaces, networks, checkpoints, PPO."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from alpmbd import mpc, sampler
+from alpmbd.adaptive import checkpoint, policy_io, ppo
+from alpmbd.adaptive import distributions as D
+from alpmbd.adaptive.controller import AdaptiveController
+from alpmbd.adaptive.env import SchedulerEnv
+from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
+from alpmbd.adaptive.spaces import ALPSpace, AVPSpace
+from alpmbd.experiments import train_scheduler as ts
+from alpmbd.schedules import LPSchedule, VPSchedule
+from alpmbd.tasks import vehicle
+from alpmbd.validation import InputError
+
+
+# -- distributions against hand computations ---------------------------------------------
+def test_categorical_log_prob_and_entropy_by_hand():
+    logits = jnp.asarray([0.0, 1.0, 2.0])
+    p = np.exp([0.0, 1.0, 2.0]) / np.exp([0.0, 1.0, 2.0]).sum()
+    assert float(D.categorical_log_prob(logits, jnp.int32(2))) == pytest.approx(math.log(p[2]), rel=1e-6)
+    assert float(D.categorical_entropy(logits)) == pytest.approx(-(p * np.log(p)).sum(), rel=1e-6)
+    assert float(D.categorical_entropy(jnp.zeros(29))) == pytest.approx(math.log(29), rel=1e-6)
+
+
+def test_normal_log_prob_and_entropy_by_hand():
+    x, mean, log_std = jnp.asarray([1.0, -0.5]), jnp.asarray([0.5, 0.0]), jnp.log(jnp.asarray([2.0, 0.5]))
+    by_hand = sum(
+        -0.5 * ((xi - mi) / si) ** 2 - math.log(si) - 0.5 * math.log(2 * math.pi)
+        for xi, mi, si in ((1.0, 0.5, 2.0), (-0.5, 0.0, 0.5))
+    )
+    assert float(D.normal_log_prob(x, mean, log_std)) == pytest.approx(by_hand, rel=1e-6)
+    by_hand_h = sum(0.5 * math.log(2 * math.pi * math.e * s * s) for s in (2.0, 0.5))
+    assert float(D.normal_entropy(log_std)) == pytest.approx(by_hand_h, rel=1e-6)
+
+
+def test_joint_log_prob_is_the_sum_and_sampling_matches_the_distribution():
+    dist = D.ScheduleDist(jnp.log(jnp.asarray([0.2, 0.5, 0.3])), jnp.asarray([1.8]), jnp.log(jnp.asarray([0.3])))
+    a = D.ScheduleAction(jnp.int32(1), jnp.asarray([2.1]))
+    expect = math.log(0.5) + (-0.5 * 1.0 - math.log(0.3) - 0.5 * math.log(2 * math.pi))
+    assert float(D.log_prob(dist, a)) == pytest.approx(expect, rel=1e-5)
+    batch = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (40_000,) + x.shape), dist)
+    s = D.sample(jax.random.key(0), batch)
+    freq = np.bincount(np.asarray(s.t_index), minlength=3) / 40_000
+    np.testing.assert_allclose(freq, [0.2, 0.5, 0.3], atol=0.01)
+    assert float(jnp.mean(s.z)) == pytest.approx(1.8, abs=0.01)
+    assert float(jnp.std(s.z)) == pytest.approx(0.3, abs=0.01)
+    m = D.mode(dist)
+    assert int(m.t_index) == 1 and float(m.z[0]) == pytest.approx(1.8)
+
+
+# -- action spaces ------------------------------------------------------------------------
+def test_alp_space_maps_and_counts_clipping():
+    space = ALPSpace(T_min=3, T_max=20, sigma_low=0.1, sigma_high=2.5)
+    T, sched, clipped = space.to_schedule(D.ScheduleAction(jnp.int32(4), jnp.asarray([1.2])))
+    assert int(T) == 7 and isinstance(sched, LPSchedule) and float(sched.sigma_max) == pytest.approx(1.2)
+    assert int(clipped) == 0
+    for z, applied in ((-0.4, 0.1), (9.0, 2.5), (float("nan"), 0.1)):
+        _, sched, clipped = space.to_schedule(D.ScheduleAction(jnp.int32(0), jnp.asarray([z])))
+        assert float(sched.sigma_max) == pytest.approx(applied) and int(clipped) == 1
+    assert space.num_T == 18
+
+
+def test_avp_space_uses_log_betas():
+    space = AVPSpace(T_min=2, T_max=10)
+    z = jnp.log(jnp.asarray([2.8e-5, 0.361]))
+    T, sched, clipped = space.to_schedule(D.ScheduleAction(jnp.int32(1), z))
+    assert int(T) == 3 and isinstance(sched, VPSchedule) and int(clipped) == 0
+    assert float(sched.beta0) == pytest.approx(2.8e-5, rel=1e-4) and float(sched.beta1) == pytest.approx(
+        0.361, rel=1e-4
+    )
+    _, sched, clipped = space.to_schedule(D.ScheduleAction(jnp.int32(0), jnp.asarray([0.5, -30.0])))
+    assert int(clipped) == 2 and float(sched.beta0) == pytest.approx(0.9) and float(sched.beta1) == pytest.approx(1e-6)
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [({"T_min": 1}, "T_min"), ({"T_min": 5, "T_max": 4}, "T_max"), ({"sigma_low": 0.0}, "sigma_low")],
+)
+def test_bad_space_fails_with_one_sentence(kwargs, word):
+    with pytest.raises(InputError, match=word):
+        ALPSpace(**kwargs)
+
+
+def test_initial_policy_is_near_uniform_T_and_the_default_sigma():
+    space = ALPSpace()
+    policy = SchedulerPolicy(space)
+    params = policy.init(jax.random.PRNGKey(0))
+    d = policy.dist(params, jnp.asarray([0.3, -0.1, 0.2, 8.0, 1.0]))
+    np.testing.assert_allclose(np.asarray(jax.nn.softmax(d.logits)), 1 / space.num_T, rtol=0.1)
+    assert float(d.mean[0]) == pytest.approx(space.sigma_init, abs=0.05)
+    assert float(jnp.exp(d.log_std[0])) == pytest.approx(space.sigma_init_std, rel=1e-5)
+
+
+# -- checkpoints --------------------------------------------------------------------------
+def test_checkpoint_round_trip_is_exact_and_bad_files_fail(tmp_path):
+    tree = {"a": jnp.arange(5.0), "b": (jnp.int32(3), jnp.asarray([[True, False]])), "c": jax.random.PRNGKey(4)}
+    checkpoint.save_pytree(tmp_path / "x.npz", tree)
+    back = checkpoint.load_pytree(tmp_path / "x.npz", tree)
+    for u, v in zip(jax.tree_util.tree_leaves(tree), jax.tree_util.tree_leaves(back), strict=True):
+        np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+        assert np.asarray(u).dtype == np.asarray(v).dtype
+    with pytest.raises(InputError, match="does not exist"):
+        checkpoint.load_pytree(tmp_path / "missing.npz", tree)
+    with pytest.raises(InputError, match="another config"):
+        checkpoint.load_pytree(tmp_path / "x.npz", {"a": jnp.arange(6.0), "b": tree["b"], "c": tree["c"]})
+    with pytest.raises(InputError, match="another config"):
+        checkpoint.load_pytree(tmp_path / "x.npz", {"a": tree["a"]})
+    data = (tmp_path / "x.npz").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="unreadable or truncated"):
+        checkpoint.load_pytree(tmp_path / "cut.npz", tree)
+
+
+def test_policy_files_round_trip_and_reject_another_kind(tmp_path):
+    policy = SchedulerPolicy(ALPSpace(T_max=12), PolicyConfig(hidden=(8,)))
+    params = policy.init(jax.random.PRNGKey(1))
+    policy_io.save_policy(tmp_path / "p", policy, params, {"seed": 1})
+    back, params2, meta = policy_io.load_policy(tmp_path / "p")
+    assert back == policy and meta["seed"] == 1
+    obs = jnp.asarray([0.1, 0.2, 0.3, 4.0, 5.0])
+    np.testing.assert_array_equal(
+        np.asarray(policy.dist(params, obs).logits), np.asarray(back.dist(params2, obs).logits)
+    )
+    with pytest.raises(InputError, match="expected avp"):
+        policy_io.load_policy(tmp_path / "p", expect_kind="avp")
+    with pytest.raises(InputError, match="does not exist"):
+        policy_io.load_policy(tmp_path / "nowhere")
+
+
+# -- PPO ----------------------------------------------------------------------------------
+def test_gae_matches_a_hand_computation():
+    r = jnp.asarray([[1.0], [2.0], [3.0]])
+    v = jnp.asarray([[0.5], [1.0], [1.5]])
+    d = jnp.asarray([[False], [True], [False]])
+    last = jnp.asarray([2.0])
+    g, lam = 0.9, 0.8
+    d2 = 3 + g * 2.0 - 1.5
+    d1 = 2 + 0.0 - 1.0  # episode ended after step 1: no bootstrap
+    d0 = 1 + g * 1.0 - 0.5
+    a2, a1 = d2, d1
+    a0 = d0 + g * lam * a1
+    adv, ret = ppo.gae(r, v, d, last, g, lam)
+    np.testing.assert_allclose(np.asarray(adv)[:, 0], [a0, a1, a2], rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(ret), np.asarray(adv + v), rtol=1e-6)
+
+
+def _easy_setup(w_T: float):
+    task = vehicle.make_task("s")
+    space = ALPSpace(T_min=2, T_max=10)
+    mpc_config = mpc.MPCConfig(horizon=20, sampler=sampler.SamplerConfig(num_samples=32))
+    env = SchedulerEnv(task, mpc_config, space, w_T=w_T)
+    return env, SchedulerPolicy(space, PolicyConfig(hidden=(32, 32)))
+
+
+def test_env_cost_follows_the_sampled_T_and_penalty_is_applied():
+    env, _ = _easy_setup(w_T=1.0)
+    state = env.reset(jax.random.PRNGKey(0))
+    step = jax.jit(env.step)
+    for t_index in (0, 8):
+        _, tr = step(state, D.ScheduleAction(jnp.int32(t_index), jnp.asarray([1.0])))
+        T = 2 + t_index
+        assert int(tr.T) == T
+        assert float(tr.reward) == pytest.approx(float(tr.task_reward) - T / 10, abs=1e-6)
+
+
+def test_tiny_ppo_improves_the_augmented_return():
+    """Easy configuration: a strong compute penalty; PPO must learn to spend fewer levels."""
+    env, policy = _easy_setup(w_T=1.0)
+    config = ppo.PPOConfig(num_envs=4, num_steps=32, iterations=15, minibatches=4, epochs=8, learning_rate=1e-2)
+    state = ppo.init_state(env, policy, config)
+    iteration = jax.jit(ppo.make_iteration(env, policy, config))
+    evaluate = jax.jit(lambda p: ppo.evaluate_policy(env, policy, p, jax.random.PRNGKey(7), 4, 64))
+    r0, _, T0 = (float(x) for x in evaluate(state.params))
+    for _ in range(config.iterations):
+        state, metrics = iteration(state)
+    r1, _, T1 = (float(x) for x in evaluate(state.params))
+    assert int(state.iteration) == config.iterations
+    assert T1 < T0 - 1.0, (T0, T1)
+    assert r1 > r0 + 0.08, (r0, r1)
+
+
+def _tiny_train_config(**kw) -> ts.TrainConfig:
+    base = dict(
+        T_max=6,
+        num_samples=16,
+        horizon=10,
+        hidden=(8,),
+        checkpoint_every=1,
+        ppo=ppo.PPOConfig(num_envs=2, num_steps=8, iterations=4, minibatches=2, epochs=2),
+    )
+    base.update(kw)
+    return ts.TrainConfig(**base)
+
+
+def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(tmp_path):
+    config = _tiny_train_config()
+    full, rows_full = ts.train(config, tmp_path / "full", progress=False)
+    part, _ = ts.train(config, tmp_path / "split", progress=False, stop_after=2)
+    assert int(part.iteration) == 2
+    resumed, rows = ts.train(config, tmp_path / "split", resume=True, progress=False)
+    assert int(resumed.iteration) == 4
+    for u, v in zip(jax.tree_util.tree_leaves(full), jax.tree_util.tree_leaves(resumed), strict=True):
+        np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+    strip = [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_s"} for r in rows_full]
+    for name in ("config.json", "checkpoint.npz", "curve.csv", "curve.png", "policy.npz", "policy.json"):
+        assert (tmp_path / "split" / name).is_file()
+    policy, params, meta = policy_io.load_policy(tmp_path / "split")
+    assert meta["iteration"] == 4 and meta["train_config"]["T_max"] == 6
+    with pytest.raises(InputError, match="already holds a training run"):
+        ts.train(config, tmp_path / "full", progress=False)
+
+
+def test_resume_from_a_bad_checkpoint_fails_and_overwrites_nothing(tmp_path):
+    config = _tiny_train_config(ppo=ppo.PPOConfig(num_envs=2, num_steps=8, iterations=1, minibatches=2, epochs=1))
+    ts.train(config, tmp_path / "r", progress=False)
+    path = tmp_path / "r" / "checkpoint.npz"
+    data = path.read_bytes()
+    path.write_bytes(data[:100])
+    before = {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()}
+    with pytest.raises(InputError, match="truncated"):
+        ts.train(config, tmp_path / "r", resume=True, progress=False)
+    assert {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()} == before
+    other = dataclasses.replace(config, hidden=(4,))
+    (tmp_path / "r" / "checkpoint.npz").write_bytes(data)
+    checkpoint.save_json(tmp_path / "r" / "config.json", other.to_dict())
+    with pytest.raises(InputError, match="another config"):
+        ts.train(config, tmp_path / "r", resume=True, progress=False)
+
+
+def test_adaptive_controller_runs_policy_and_solve_in_one_compile():
+    task = vehicle.make_task("s")
+    space = ALPSpace(T_min=2, T_max=8)
+    policy = SchedulerPolicy(space, PolicyConfig(hidden=(8,)))
+    params = policy.init(jax.random.PRNGKey(0))
+    ctrl = AdaptiveController(
+        task, mpc.MPCConfig(horizon=10, sampler=sampler.SamplerConfig(num_samples=16)), policy, params
+    )
+    state, plan = task.reset(), ctrl.initial_plan()
+    for t in range(3):
+        u, plan, info = ctrl(jax.random.key(t), state, plan)
+        state, _ = task.step(state, u)
+        assert 2 <= int(info.T) <= 8 and int(info.num_clipped) == 0
+        assert float(info.sigma_max) == pytest.approx(float(info.params[0]), rel=1e-5)
+    assert ctrl.trace_count == 1
+
+
+def test_avp_scheduler_trains_with_the_same_loop(tmp_path):
+    config = _tiny_train_config(
+        scheduler="avp", ppo=ppo.PPOConfig(num_envs=2, num_steps=8, iterations=2, minibatches=2, epochs=1)
+    )
+    state, rows = ts.train(config, tmp_path / "avp", progress=False)
+    assert len(rows) == 2 and all(2 <= r["T"] <= 6 for r in rows)
+    policy, params, _ = policy_io.load_policy(tmp_path / "avp", expect_kind="avp")
+    d = policy.dist(params, jnp.zeros(5))
+    assert d.mean.shape == (2,) and d.logits.shape == (5,)
+    T, schedule, _ = policy.space.to_schedule(D.mode(d))
+    assert isinstance(schedule, VPSchedule) and 2 <= int(T) <= 6
+
+
+def test_random_training_starts_lie_on_the_track_with_the_right_piece():
+    task = vehicle.make_task("s")
+    env = SchedulerEnv(
+        task, mpc.MPCConfig(horizon=10), ALPSpace(), start_lateral=0.3, start_span=0.7, start_speed_min=0.2
+    )
+    states = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 64))
+    obs = jax.vmap(env.observe)(states)
+    progress = np.asarray(states.task_state.progress)
+    assert progress.min() < 3.0 and progress.max() > 20.0 and progress.max() <= 0.7 * task.track.length + 0.5
+    assert np.all(np.abs(np.asarray(obs[:, 0])) <= 0.3 + 1e-4)  # lateral jitter only
+    v = np.asarray(states.task_state.pose[:, 3])
+    assert v.min() >= 0.2 * 3.0 - 1e-6 and v.max() <= 3.0 + 1e-6 and v.std() > 0.3
+    with pytest.raises(InputError, match="start_span"):
+        SchedulerEnv(task, mpc.MPCConfig(horizon=10), ALPSpace(), start_span=1.0)

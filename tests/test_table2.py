@@ -1,0 +1,62 @@
+"""Table II, the generalization study and the shipped policy (small runs, one seed)."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.experiments import generalization, table2
+from alpmbd.experiments import train_scheduler as ts
+
+
+def test_shipped_policy_is_an_alp_policy_made_by_the_committed_config():
+    policy, params, meta = load_policy(table2.SHIPPED_POLICY, expect_kind="alp")
+    config = ts.TrainConfig.from_dict(meta["train_config"])
+    assert config.scheduler == "alp" and config.track == "s"
+    assert meta["iteration"] == config.ppo.iterations
+    assert (table2.SHIPPED_POLICY / "curve.csv").is_file()
+    rows = ts.read_curve(table2.SHIPPED_POLICY / "curve.csv")
+    assert len(rows) == config.ppo.iterations
+    # training moved the policy away from its initial one (uniform T, sigma_max 1.8)
+    init = policy.init(jax.random.PRNGKey(config.ppo.seed))
+    obs = np.asarray([0.0, 0.0, 0.0, 20.0, 0.0], np.float32)
+    assert not np.allclose(policy.dist(params, obs).logits, policy.dist(init, obs).logits, atol=0.05)
+
+
+def test_table2_and_generalization_write_their_files(tmp_path):
+    payload = table2.run(table2.Table2Config(seeds=1), tmp_path / "t2", progress=False)
+    assert [r["method"] for r in payload["rows"]] == ["VP-MBD", "LP-MBD", "ALP-MBD"]
+    for r in payload["rows"]:
+        assert r["episode_reward"]["mean"] is not None and r["collisions"] == 0 and r["reached_goal"] == 1
+        assert r["runtime_ms"] > 0
+    alp = payload["rows"][2]
+    assert alp["T"]["std"] > 0, "the scheduler should change T along the track"
+    assert alp["compiles"] == 1
+    md = (tmp_path / "t2" / "table2.md").read_text()
+    assert "The paper's Table II" in md and "-3342 ± 128" in md
+    assert json.loads((tmp_path / "t2" / "table2.json").read_text())["paper"] == table2.PAPER_TABLE2
+    assert (tmp_path / "t2" / "table2.png").stat().st_size > 10_000
+
+    gen = generalization.run(generalization.GeneralizationConfig(), tmp_path / "gen", progress=False)
+    steps = gen["steps"][0]
+    assert len(steps["T"]) == len(steps["sigma_max"]) == len(steps["obstacle_distance_m"]) > 50
+    assert min(steps["obstacle_distance_m"]) < 3.0
+    assert gen["analysis"]["corr_T_vs_obstacle_proximity"] is not None
+    assert (tmp_path / "gen" / "generalization.png").stat().st_size > 10_000
+
+
+def test_generalization_analysis_numbers_by_hand():
+    ep = {
+        "T": np.asarray([5, 5, 20, 20]),
+        "sigma_max": np.asarray([1.0, 1.0, 2.0, 2.0]),
+        "obstacle_distance": np.asarray([10.0, 8.0, 1.0, 0.5]),
+        "curvature": np.asarray([0.0, 0.125, 0.0, -0.125]),
+    }
+    a = generalization.analyse([ep], near_m=3.0)
+    assert a["T_near_obstacle_vs_elsewhere"] == {"inside": 20.0, "outside": 5.0, "n_inside": 2}
+    assert a["corr_T_vs_obstacle_proximity"] == pytest.approx(np.corrcoef([5, 5, 20, 20], [-10, -8, -1, -0.5])[0, 1])
+    assert a["T_on_curves_vs_straights"]["inside"] == pytest.approx(12.5)
