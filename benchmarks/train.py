@@ -5,9 +5,10 @@ Prints one JSON object with
   MPC solves with sampled ``T`` + the whole update, one compiled call), median over
   iterations after compile, for the training config's default sizes;
 * the policy forward pass alone (observation -> ``(T, sigma_max)``), one LP-MBD control
-  step at ``T = 17`` (baseline, same process), and one ALP-MBD step (policy + solve in
-  one compiled call, the policy's action fixed to ``T = 17`` so that only the overhead
-  differs), and the overhead as a fraction of the LP-MBD step.
+  step at ``T = 17`` (baseline, same process; the public call, which also checks its
+  inputs in Python, and the compiled call alone), and one ALP-MBD step (policy + solve in
+  one compiled call, the policy's action fixed to ``T = 17, sigma_max = 1.8`` so that only
+  the overhead differs), and the overhead as a fraction of the LP-MBD step.
 
     python benchmarks/train.py [--iterations 6] [--repeats 200]
 """
@@ -37,7 +38,7 @@ def _fixed_T_params(policy, params, T: int, sigma_max: float):
     actor = jax.tree_util.tree_map(jnp.zeros_like, params["actor"])
     logits_bias = jnp.full((policy.space.num_T,), -10.0).at[T - policy.space.T_min].set(10.0)
     actor["logits"]["bias"] = logits_bias
-    actor["mean"]["bias"] = jnp.asarray([sigma_max])
+    actor["mean"]["bias"] = jnp.asarray([sigma_max]) - jnp.asarray(policy.space.init_mean())  # net adds init_mean
     actor["log_std"] = params["actor"]["log_std"]
     return {"actor": actor, "critic": params["critic"]}
 
@@ -70,6 +71,11 @@ def main() -> None:
     key = jax.random.key(0)
     schedule = LPSchedule(1.8)
     lp = median_ms(lambda: jax.block_until_ready(controller(key, s0, plan, 17, schedule)[0]), args.repeats)
+    # the compiled LP step alone (the public call also checks its inputs in Python every call)
+    T17, sched32 = jnp.int32(17), LPSchedule(jnp.float32(1.8))
+    lp_compiled = median_ms(
+        lambda: jax.block_until_ready(controller._step(key, s0, plan, T17, sched32)[0]), args.repeats
+    )
     alp = median_ms(lambda: jax.block_until_ready(adaptive(key, s0, plan)[0]), args.repeats)
     fwd = median_ms(lambda: jax.block_until_ready(adaptive.schedule_only(key, s0)[0]), args.repeats)
     chosen = adaptive.schedule_only(key, s0)
@@ -89,10 +95,12 @@ def main() -> None:
                     "T": int(chosen[0]),
                     "sigma_max": float(chosen[1].sigma_max),
                     "lp_mbd_step_ms": lp["median_ms"],
+                    "lp_mbd_compiled_step_ms": lp_compiled["median_ms"],
                     "alp_mbd_step_ms": alp["median_ms"],
                     "policy_forward_alone_ms": fwd["median_ms"],
-                    "overhead_fraction_in_step": (alp["median_ms"] - lp["median_ms"]) / lp["median_ms"],
-                    "forward_alone_fraction": fwd["median_ms"] / lp["median_ms"],
+                    "overhead_fraction_vs_compiled_lp_step": (alp["median_ms"] - lp_compiled["median_ms"])
+                    / lp_compiled["median_ms"],
+                    "forward_alone_fraction_of_lp_step": fwd["median_ms"] / lp["median_ms"],
                     "repeats": args.repeats,
                 },
             },
