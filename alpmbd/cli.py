@@ -230,9 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")
     p.set_defaults(func=_cmd_numerics)
 
-    from alpmbd.experiments import numerics_2d
+    from alpmbd.experiments import numerics_2d, table1
 
     numerics_2d.add_subcommand(sub)
+    table1.add_subcommand(sub)
 
     p = sub.add_parser("vehicle", help="receding-horizon vehicle tracking with a fixed-schedule method")
     p.add_argument("--method", default="lp", help="vp, lp, mppi or cem [lp]")

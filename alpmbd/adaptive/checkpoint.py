@@ -29,7 +29,8 @@ def _flatten(tree: Any) -> dict[str, np.ndarray]:
     return {jax.tree_util.keystr(path): np.asarray(leaf) for path, leaf in leaves}
 
 
-def _atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write) -> None:
+    """Write ``path`` through ``write(binary file)`` atomically: a temporary file, fsync, then rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
@@ -46,7 +47,7 @@ def _atomic_write(path: Path, write) -> None:
 def save_pytree(path: str | Path, tree: Any) -> None:
     """Write every array leaf of ``tree`` to ``path`` (``.npz``), atomically."""
     arrays = _flatten(tree)
-    _atomic_write(Path(path), lambda f: np.savez(f, **arrays))
+    atomic_write(Path(path), lambda f: np.savez(f, **arrays))
 
 
 def load_pytree(path: str | Path, template: Any) -> Any:
@@ -85,7 +86,7 @@ def load_pytree(path: str | Path, template: Any) -> Any:
 def save_json(path: str | Path, payload: Any) -> None:
     """Write ``payload`` as indented JSON (no NaN), atomically."""
     text = json.dumps(payload, indent=2, allow_nan=False).encode()
-    _atomic_write(Path(path), lambda f: f.write(text))
+    atomic_write(Path(path), lambda f: f.write(text))
 
 
 def load_json(path: str | Path) -> Any:

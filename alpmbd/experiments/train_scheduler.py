@@ -150,7 +150,7 @@ def _write_curve(path: Path, rows: list[dict]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     data = buf.getvalue().encode()
-    checkpoint._atomic_write(path, lambda f: f.write(data))
+    checkpoint.atomic_write(path, lambda f: f.write(data))
 
 
 def read_curve(path: Path) -> list[dict]:
