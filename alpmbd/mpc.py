@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from alpmbd import sampler, validation
 from alpmbd import schedules as schedules_lib
@@ -67,6 +68,35 @@ class StepInfo(NamedTuple):
     best_reward: Array
     mean_reward: Array
     plan_reward: Array
+
+
+def step_compiler_options() -> dict:
+    """XLA options for the compiled per-step controllers (:class:`Controller`, ALP's).
+
+    On a CPU, XLA (jax 0.10) hands small dots and reductions to YNNPACK "library
+    fusions"; at MPC sizes (``N = 100, H = 50``) their call overhead outweighs the
+    kernels, and turning them off (``xla_cpu_experimental_ynn_fusion_type=""``) makes
+    a vehicle control step about 1.2x faster (``benchmarks/vehicle_mpc.py`` measures both).
+    Other platforms: no options.
+    """
+    if jax.default_backend() != "cpu":
+        return {}
+    return {"xla_cpu_experimental_ynn_fusion_type": ""}
+
+
+def as_f32_tree(tree: Any) -> Any:
+    """Leaves as float32 without a device transfer for Python/NumPy values (cheap per call).
+
+    ``jnp.asarray`` on a Python scalar costs tens of microseconds on a CPU; a NumPy
+    scalar is handed to the compiled function by ``jit``'s fast path. JAX arrays are
+    only cast when they are not float32 already.
+    """
+    return jax.tree_util.tree_map(lambda x: x.astype(jnp.float32) if isinstance(x, jax.Array) else np.float32(x), tree)
+
+
+def as_i32(x: Any) -> Any:
+    """``x`` as int32 (NumPy for Python/NumPy values, see :func:`as_f32_tree`)."""
+    return x.astype(jnp.int32) if isinstance(x, jax.Array) else np.int32(x)
 
 
 def top_std(schedule: schedules_lib.Schedule, T: Array) -> Array:
@@ -172,10 +202,20 @@ class Controller:
         state, metrics = task.step(state, u)
 
     ``plan`` returned is already shifted for the next call (warm start). ``T`` and the
-    schedule parameters can change per call without recompiling.
+    schedule parameters can change per call without recompiling; an unchanged ``(T,
+    schedule)`` pair (the same schedule object) is checked and converted only once.
+    For the lowest latency, make the per-step keys ahead of time
+    (``list(jax.random.split(key, steps))``): ``jax.random.key(i)`` inside the loop costs
+    about 0.07 ms per call on a CPU.
+
+    Args:
+      task: the task (``control_dim``, ``step``, ``plan_reward``).
+      config: horizon and sampler.
+      compiler_options: XLA options of the compiled step (default:
+        :func:`step_compiler_options`; ``{}`` for XLA's defaults).
     """
 
-    def __init__(self, task: Any, config: MPCConfig = MPCConfig()) -> None:
+    def __init__(self, task: Any, config: MPCConfig = MPCConfig(), compiler_options: dict | None = None) -> None:
         self.task = task
         self.config = config
         self.trace_count = 0
@@ -185,7 +225,9 @@ class Controller:
             u, full, info = plan_step(task, config, key, state, plan, T, schedule)
             return u, shift_plan(full), info
 
-        self._step = jax.jit(step)
+        options = step_compiler_options() if compiler_options is None else compiler_options
+        self._step = jax.jit(step, compiler_options=options)
+        self._last_args: tuple | None = None
 
     def initial_plan(self) -> Array:
         """All-zero plan ``(H, nu)`` (mid-range controls)."""
@@ -195,6 +237,10 @@ class Controller:
         self, key: Array, state: Any, plan: Array, T: Array | int, schedule: schedules_lib.Schedule
     ) -> tuple[Array, Array, StepInfo]:
         """Plan and return ``(u (nu,), next warm-start plan (H, nu), StepInfo)``."""
-        sampler.check_inputs(plan, T, schedule, shape=(self.config.horizon, self.task.control_dim))
-        schedule = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), schedule)
-        return self._step(key, state, plan, jnp.asarray(T, jnp.int32), schedule)
+        validation.check_shape("plan", tuple(np.shape(plan)), (self.config.horizon, self.task.control_dim))
+        cached = self._last_args
+        if not (cached and cached[0] is schedule and isinstance(T, int | np.integer) and cached[1] == T):
+            # checked and converted once per new (T, schedule): a real-time loop usually keeps them
+            sampler.check_inputs(plan, T, schedule, shape=(self.config.horizon, self.task.control_dim))
+            self._last_args = (schedule, T, as_i32(T), as_f32_tree(schedule))
+        return self._step(key, state, plan, self._last_args[2], self._last_args[3])

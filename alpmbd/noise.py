@@ -11,7 +11,7 @@ source instead hashes a per-element counter:
   MurmurHash3's 32-bit finalizer (a bijective avalanche mix), i.e. a keyed hash of
   the counter: integer multiplies and shifts that XLA vectorizes;
 * pairs of 24-bit uniforms become pairs of normals by the Box-Muller transform (with
-  the polynomial ``sincos`` of :mod:`alpmbd.fastmath`); :func:`bits_to_normal` offers
+  the polynomial ``sincos_bounded`` of :mod:`alpmbd.fastmath`); :func:`bits_to_normal` offers
   the erfinv transform that ``jax.random.normal`` uses, at about twice the cost.
 
 Streams for different keys or levels differ in at least one hash key word, so they are
@@ -83,8 +83,8 @@ def counter_normal(words: Array, level: Array, shape: tuple[int, ...]) -> Array:
     """Standard normals of ``shape`` for one level of a solve keyed by ``words``.
 
     Box-Muller on pairs of hashed uniforms: ``r = sqrt(-2 log u1)`` (``u1`` in ``(0, 1]``,
-    24 bits) and ``(r cos 2 pi u2, r sin 2 pi u2)``; about half the cost of the erfinv
-    transform (:func:`bits_to_normal`) per number on a CPU.
+    24 bits) and ``(r cos phi, r sin phi)`` with ``phi = 2 pi (u2 - 1/2)`` uniform on
+    ``[-pi, pi)``; about half the cost of the erfinv transform (:func:`bits_to_normal`) per number on a CPU.
     """
     size = int(np.prod(shape))
     half = (size + 1) // 2
@@ -92,7 +92,8 @@ def counter_normal(words: Array, level: Array, shape: tuple[int, ...]) -> Array:
     u1 = ((bits[0] >> 8).astype(jnp.float32) + 1.0) * jnp.float32(2.0**-24)  # (0, 1]
     u2 = (bits[1] >> 8).astype(jnp.float32) * jnp.float32(2.0**-24)  # [0, 1)
     r = jnp.sqrt(-2.0 * jnp.log(u1))
-    sin, cos = fastmath.sincos(jnp.float32(2.0 * np.pi) * u2)
+    # the angle 2 pi (u2 - 1/2) is uniform on [-pi, pi): bounded, so no range reduction
+    sin, cos = fastmath.sincos_bounded(jnp.float32(2.0 * np.pi) * (u2 - 0.5), np.pi)
     return jnp.concatenate([r * cos, r * sin])[:size].reshape(shape)
 
 

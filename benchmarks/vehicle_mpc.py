@@ -1,9 +1,11 @@
 """Benchmark: one LP-MBD vehicle control step (T=17, N=100, H=50) on the per-step path.
 
 Prints one JSON object with
-* the median / p95 latency of a control step after compile, for the counter-based noise
-  (default) and the plain ``jax.random`` (threefry) noise, and a straightforward NumPy
-  implementation of the same control step, run in the same process (ratios);
+* the median / p95 latency of a control step after compile (the public per-step call,
+  keys split ahead of time), for the counter-based noise (default) and the plain
+  ``jax.random`` (threefry) noise, and a straightforward NumPy implementation of the same
+  control step, run in the same process (ratios); also the same step compiled with XLA's
+  default options (YNNPACK fusions on) and with a ``jax.random.key`` made inside each call;
 * the latency for ``T`` in {5, 17, 30} (linear in ``T``);
 * where the time goes: the reward (rollout + scoring) and the noise of one level, each
   timed alone inside a compiled loop;
@@ -16,6 +18,7 @@ Prints one JSON object with
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import resource
@@ -72,19 +75,28 @@ def numpy_step(
     return mean
 
 
-def controller_latency(task, method, T, repeats) -> dict:
-    ctrl = mpc.Controller(task, mpc.MPCConfig(horizon=H, sampler=method.config))
+def controller_latency(task, method, T, repeats, compiler_options=None, fresh_keys=False) -> dict:
+    """Median latency of the public per-step call ``ctrl(key, state, plan, T, schedule)``.
+
+    Keys are split ahead of time (outside the timing), as a real-time loop would; with
+    ``fresh_keys`` each call makes its key with ``jax.random.key(i)`` inside the timing.
+    """
+    ctrl = mpc.Controller(task, mpc.MPCConfig(horizon=H, sampler=method.config), compiler_options)
     state, plan = task.reset(), ctrl.initial_plan()
-    keys = iter(range(10**6))
-    return median_ms(
-        lambda: jax.block_until_ready(ctrl(jax.random.key(next(keys)), state, plan, T, method.schedule)[0]), repeats
-    )
+    if fresh_keys:
+        counter = iter(range(10**6))
+        return median_ms(
+            lambda: jax.block_until_ready(ctrl(jax.random.key(next(counter)), state, plan, T, method.schedule)[0]),
+            repeats,
+        )
+    keys = iter(list(jax.random.split(jax.random.key(0), repeats + 2)))
+    return median_ms(lambda: jax.block_until_ready(ctrl(next(keys), state, plan, T, method.schedule)[0]), repeats)
 
 
 def per_level_us(fn, repeats: int, levels: int = 16) -> float:
     """Median cost of ``fn(i)`` inside a compiled loop of ``levels`` iterations, per iteration (us)."""
 
-    @jax.jit
+    @functools.partial(jax.jit, compiler_options=mpc.step_compiler_options())
     def loop():
         return jax.lax.fori_loop(0, levels, lambda i, acc: acc + jnp.sum(fn(i)), jnp.float32(0.0))
 
@@ -120,6 +132,8 @@ def main() -> None:
 
     counter = controller_latency(task, lp_counter, 17, args.repeats)
     threefry = controller_latency(task, lp_threefry, 17, args.repeats)
+    xla_defaults = controller_latency(task, lp_counter, 17, args.repeats, compiler_options={})
+    fresh_keys = controller_latency(task, lp_counter, 17, args.repeats, fresh_keys=True)
     rng = np.random.default_rng(0)
     pose = np.asarray(task.reset().pose)
     plan = np.zeros((H, 2), np.float32)
@@ -147,10 +161,19 @@ def main() -> None:
             {
                 "benchmark": "vehicle_mpc",
                 "problem": {"method": "lp", "T": 17, "sigma_max": 1.8, "N": N, "H": H, "track": "s"},
-                "control_step_ms": {"counter_noise": counter, "threefry_noise": threefry, "numpy": numpy_t},
+                "control_step_ms": {
+                    "counter_noise": counter,
+                    "threefry_noise": threefry,
+                    "numpy": numpy_t,
+                    "counter_noise_xla_default_options": xla_defaults,
+                    "counter_noise_key_made_each_call": fresh_keys,
+                },
+                "compiler_options": mpc.step_compiler_options(),
                 "ratios": {
                     "numpy_over_jax_counter": numpy_t["median_ms"] / counter["median_ms"],
                     "threefry_over_counter": threefry["median_ms"] / counter["median_ms"],
+                    "xla_default_options_over_ours": xla_defaults["median_ms"] / counter["median_ms"],
+                    "key_made_each_call_over_presplit": fresh_keys["median_ms"] / counter["median_ms"],
                 },
                 "target_2ms_met": counter["median_ms"] <= 2.0,
                 "latency_by_T_ms": by_T,

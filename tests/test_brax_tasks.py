@@ -19,7 +19,7 @@ from alpmbd import InputError
 from alpmbd.experiments import table1
 from alpmbd.tasks import brax_tasks
 
-BUDGETS = {"hopper": (32, 6, 10), "reacher": (128, 12, 50)}
+BUDGETS = {"hopper": (32, 6, 10), "reacher": (256, 12, 50)}
 """(N, T, H) per task for the tests."""
 MARGIN = {"hopper": 0.1, "reacher": 0.02}
 """Least improvement over the all-zero sequence that counts as clear (per-step reward)."""

@@ -27,3 +27,12 @@ def test_sincos_matches_numpy():
     small = np.linspace(-3.2, 3.2, 1001).astype(np.float32)
     s, c = fastmath.sincos(jnp.asarray(small))
     assert np.abs(np.asarray(s) ** 2 + np.asarray(c) ** 2 - 1).max() < 1e-6
+
+
+def test_sincos_bounded_matches_numpy_within_its_bound():
+    for bound in (0.5, 1.0, 7.5, 16.0):
+        x = np.linspace(-bound, bound, 200_001).astype(np.float32)
+        s, c = fastmath.sincos_bounded(jnp.asarray(x), bound)
+        xd = x.astype(np.float64)
+        assert np.abs(np.asarray(s, np.float64) - np.sin(xd)).max() < 2e-6, bound
+        assert np.abs(np.asarray(c, np.float64) - np.cos(xd)).max() < 2e-6, bound

@@ -101,7 +101,7 @@ class AdaptiveController:
         def forward(params, key, state):
             return choose_schedule(policy, params, task.observation(state), key, deterministic)
 
-        self._step = jax.jit(step)
+        self._step = jax.jit(step, compiler_options=mpc.step_compiler_options())
         self._forward = jax.jit(forward)
 
     def initial_plan(self) -> Array:

@@ -286,9 +286,10 @@ def lateral_and_heading(
         d2_start = along**2 + across**2
         d2_end = (along - e_along) ** 2 + (across - e_across) ** 2
         d2_arc = xp.where(inside, d2_circle, xp.minimum(d2_start, d2_end))
-        # tangent (world frame): on the arc, perpendicular to the radius in the turning sense
-        inv_rho = 1.0 / xp.maximum(rho, 1e-9)
-        tlx, tly = -qy * sign * inv_rho, qx * sign * inv_rho  # local frame
+        # tangent direction (world frame): on the arc, perpendicular to the radius in the
+        # turning sense. Left unnormalized (length rho): only its direction matters, since
+        # the heading error is an atan2 of two components scaled alike.
+        tlx, tly = -qy * sign, qx * sign  # local frame
         t_arc_c = xp.where(inside, tlx * f.c0 - tly * f.s0, xp.where(d2_start <= d2_end, f.c0, f.c1))
         t_arc_s = xp.where(inside, tlx * f.s0 + tly * f.c0, xp.where(d2_start <= d2_end, f.s0, f.s1))
         d2 = xp.where(straight, d2_line, d2_arc)

@@ -21,6 +21,7 @@ All numbers are fixed across methods (:class:`VehicleParams`); the docs list the
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 import jax
@@ -250,25 +251,33 @@ class VehicleTask:
 
     # -- planning ------------------------------------------------------------------
     def _rollout_arrays(self, pose: Array, U: Array) -> tuple[Array, ...]:
-        """``(x, y, th, v, cos th, sin th)`` after each control, each ``(N, H)``.
+        """``(x, y, th, v, cos th, sin th)`` after each control, each ``U.shape[:-1]`` (``(N, H)``).
 
-        Closed form of the Euler recursion: cumulative sums over the horizon as one
-        matrix product with a triangular matrix (cheaper than ``cumsum`` on a CPU).
+        Closed form of the Euler recursion, two matrix products in all (cheaper on a CPU
+        than ``cumsum`` or a loop over ``H``): ``[w; a] @ tri`` gives every heading change
+        and speed (``tri`` upper triangular, times ``dt``), and ``[v cos th; v sin th] @
+        strict`` every position (``strict``: strictly upper triangular, as position ``h``
+        uses the heading and speed *before* control ``h``; the initial pose's term is added
+        separately). Headings are ``th0 + dth`` with ``|dth| <= H dt max|w|``, so their
+        sin/cos are :func:`~alpmbd.fastmath.sincos_bounded` of ``dth`` rotated by ``th0``.
         """
-        dt = self.params.dt
-        H = U.shape[-2]
-        a, w = jnp.moveaxis(self.to_physical(U), -1, 0)  # (N, H) each
+        p = self.params
+        dt = p.dt
+        lead, H = U.shape[:-2], U.shape[-2]
+        rows = math.prod(lead)
         tri = jnp.asarray(np.triu(np.ones((H, H), np.float32)) * dt)  # x @ tri = dt * cumsum(x)
-        th = pose[2] + w @ tri
-        v = pose[3] + a @ tri
-        sn, c = fastmath.sincos(th)
-        # positions use the heading and speed *before* each control
-        c_prev = jnp.concatenate([jnp.broadcast_to(jnp.cos(pose[2]), c[:, :1].shape), c[:, :-1]], axis=-1)
-        s_prev = jnp.concatenate([jnp.broadcast_to(jnp.sin(pose[2]), sn[:, :1].shape), sn[:, :-1]], axis=-1)
-        v_prev = jnp.concatenate([jnp.broadcast_to(pose[3], v[:, :1].shape), v[:, :-1]], axis=-1)
-        x = pose[0] + (v_prev * c_prev) @ tri
-        y = pose[1] + (v_prev * s_prev) @ tri
-        return x, y, th, v, c, sn
+        strict = jnp.asarray(np.triu(np.ones((H, H), np.float32), 1) * dt)
+        wa = jnp.moveaxis(self.to_physical(U)[..., ::-1], -1, 0).reshape(2 * rows, H)  # rows [w; a]
+        sums = (wa @ tri).reshape(2, *lead, H)
+        dth, v = sums[0], pose[3] + sums[1]
+        max_turn = H * dt * max(abs(b) for b in p.yaw_rate_bounds)
+        sd, cd = fastmath.sincos_bounded(dth, max_turn)
+        c0, s0 = jnp.cos(pose[2]), jnp.sin(pose[2])
+        c, sn = c0 * cd - s0 * sd, s0 * cd + c0 * sd
+        moves = (jnp.stack([v * c, v * sn]).reshape(2 * rows, H) @ strict).reshape(2, *lead, H)
+        x = pose[0] + dt * pose[3] * c0 + moves[0]
+        y = pose[1] + dt * pose[3] * s0 + moves[1]
+        return x, y, pose[2] + dth, v, c, sn
 
     def rollout(self, pose: Array, U: Array) -> Array:
         """Poses after each control: ``pose (4,)``, normalized ``U (N, H, 2)`` -> ``(N, H, 4)``."""
