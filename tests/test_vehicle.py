@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import InputError, methods, mpc
+from alpmbd import InputError, methods, mpc, schedules
 from alpmbd.experiments import vehicle_tracking
 from alpmbd.tasks import vehicle
 
@@ -106,6 +106,16 @@ def test_per_step_path_reproduces_the_scanned_episode(episodes):
         assert int(info.T) == 17 and float(info.sigma_max) == pytest.approx(1.8)
     controller(jax.random.key(1), state, plan, 9, methods.lp_mbd(1.2).schedule)
     assert controller.trace_count == 1  # T and sigma_max changed, no recompile
+    # checks run again whenever T, the schedule or the plan's shape change (only a repeat is cached)
+    schedule = methods.lp_mbd(1.2).schedule
+    controller(jax.random.key(2), state, plan, 9, schedule)
+    with pytest.raises(InputError, match="T must be an integer >= 2, got 1"):
+        controller(jax.random.key(3), state, plan, 1, schedule)
+    with pytest.raises(InputError, match="sigma_max must be finite and > 0"):
+        controller(jax.random.key(3), state, plan, 9, schedules.LPSchedule(0.0))
+    with pytest.raises(InputError, match="plan must have shape"):
+        controller(jax.random.key(3), state, plan[:10], 9, schedule)
+    assert controller.trace_count == 1
 
 
 def test_nonfinite_episode_is_reported_not_averaged():

@@ -58,8 +58,9 @@ def drive_adaptive(task: vehicle.VehicleTask, controller: AdaptiveController, ke
         pose = np.asarray(state.pose)
         rec["obstacle_distance"].append(obstacle_distance(task, pose))
         rec["curvature"].append(float(kappa[int(state.piece)]))
+        step_key = jax.random.fold_in(key, t)  # made before the clock starts, as a real-time loop would
         start = time.perf_counter()
-        u, plan, info = controller(jax.random.fold_in(key, t), state, plan)
+        u, plan, info = controller(step_key, state, plan)
         jax.block_until_ready(u)
         rec["latency_ms"].append((time.perf_counter() - start) * 1e3)
         state, metrics = step(state, u)

@@ -807,10 +807,13 @@ def prepare_devices(devices: int | None) -> None:
     Sets ``XLA_FLAGS=--xla_force_host_platform_device_count=K`` (CPU only; harmless on
     machines whose default backend is a GPU/TPU). Does nothing once a backend is up.
     """
-    from jax._src import xla_bridge
+    try:  # private, but the only way to ask; pinned jax has it
+        from jax._src import xla_bridge
 
-    if xla_bridge.backends_are_initialized():
-        return
+        if xla_bridge.backends_are_initialized():
+            return
+    except (ImportError, AttributeError):
+        pass  # then set the flag anyway: it is harmless once the backend is up
     flags = os.environ.get("XLA_FLAGS", "")
     if devices is None and "--xla_force_host_platform_device_count" in flags:
         return  # the user chose already

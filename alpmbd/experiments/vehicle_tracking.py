@@ -79,8 +79,9 @@ def drive(
     plan = controller.initial_plan()
     poses, rewards, d_lat, collisions, latencies = [np.asarray(state.pose)], [], [], [], []
     for t in range(task.max_steps):
+        step_key = jax.random.fold_in(key, t)  # made before the clock starts, as a real-time loop would
         start = time.perf_counter()
-        u, plan, _ = controller(jax.random.fold_in(key, t), state, plan, T, method.schedule)
+        u, plan, _ = controller(step_key, state, plan, T, method.schedule)
         jax.block_until_ready(u)
         latencies.append((time.perf_counter() - start) * 1e3)
         state, metrics = step(state, u)
