@@ -84,21 +84,6 @@ def step_compiler_options() -> dict:
     return {"xla_cpu_experimental_ynn_fusion_type": ""}
 
 
-def as_f32_tree(tree: Any) -> Any:
-    """Leaves as float32 without a device transfer for Python/NumPy values (cheap per call).
-
-    ``jnp.asarray`` on a Python scalar costs tens of microseconds on a CPU; a NumPy
-    scalar is handed to the compiled function by ``jit``'s fast path. JAX arrays are
-    only cast when they are not float32 already.
-    """
-    return jax.tree_util.tree_map(lambda x: x.astype(jnp.float32) if isinstance(x, jax.Array) else np.float32(x), tree)
-
-
-def as_i32(x: Any) -> Any:
-    """``x`` as int32 (NumPy for Python/NumPy values, see :func:`as_f32_tree`)."""
-    return x.astype(jnp.int32) if isinstance(x, jax.Array) else np.int32(x)
-
-
 def top_std(schedule: schedules_lib.Schedule, T: Array) -> Array:
     """The std a schedule uses at its top level ``T - 1`` (a traced scalar)."""
     return schedule.step(schedule.start(T), T - 1, T)[0]
@@ -227,7 +212,8 @@ class Controller:
 
         options = step_compiler_options() if compiler_options is None else compiler_options
         self._step = jax.jit(step, compiler_options=options)
-        self._last_args: tuple | None = None
+        self._checked: tuple = ()  # the last (schedule, T) that passed the input checks
+        self._converted: tuple = ()  # ... and their int32 / float32 forms
 
     def initial_plan(self) -> Array:
         """All-zero plan ``(H, nu)`` (mid-range controls)."""
@@ -237,10 +223,11 @@ class Controller:
         self, key: Array, state: Any, plan: Array, T: Array | int, schedule: schedules_lib.Schedule
     ) -> tuple[Array, Array, StepInfo]:
         """Plan and return ``(u (nu,), next warm-start plan (H, nu), StepInfo)``."""
-        validation.check_shape("plan", tuple(np.shape(plan)), (self.config.horizon, self.task.control_dim))
-        cached = self._last_args
-        if not (cached and cached[0] is schedule and isinstance(T, int | np.integer) and cached[1] == T):
-            # checked and converted once per new (T, schedule): a real-time loop usually keeps them
-            sampler.check_inputs(plan, T, schedule, shape=(self.config.horizon, self.task.control_dim))
-            self._last_args = (schedule, T, as_i32(T), as_f32_tree(schedule))
-        return self._step(key, state, plan, self._last_args[2], self._last_args[3])
+        shape = (self.config.horizon, self.task.control_dim)
+        checked = self._checked
+        if checked and checked[0] is schedule and isinstance(T, int | np.integer) and checked[1] == T:
+            validation.check_shape("plan", tuple(np.shape(plan)), shape)  # (T, schedule) checked before
+        else:  # checked and converted once per new (T, schedule): a real-time loop usually keeps them
+            sampler.check_inputs(plan, T, schedule, shape=shape)
+            self._checked, self._converted = (schedule, T), (sampler.as_i32(T), sampler.as_f32_tree(schedule))
+        return self._step(key, state, plan, *self._converted)

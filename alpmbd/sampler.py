@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -273,6 +273,26 @@ def sample(
     return SampleResult(mean=mean, info=info)
 
 
+def as_f32(x: Any) -> Any:
+    """``x`` as float32 without a device transfer for Python/NumPy values (cheap per call).
+
+    ``jnp.asarray`` on a Python scalar costs tens of microseconds on a CPU; a NumPy
+    array is handed to the compiled function by ``jit``'s fast path. JAX arrays are cast
+    with ``astype`` (a no-op when they are float32 already).
+    """
+    return x.astype(jnp.float32) if isinstance(x, jax.Array) else np.asarray(x, np.float32)
+
+
+def as_f32_tree(tree: Any) -> Any:
+    """:func:`as_f32` on every leaf of ``tree`` (a schedule)."""
+    return jax.tree_util.tree_map(as_f32, tree)
+
+
+def as_i32(x: Any) -> Any:
+    """``x`` as int32 (NumPy for Python/NumPy values, see :func:`as_f32`)."""
+    return x.astype(jnp.int32) if isinstance(x, jax.Array) else np.asarray(x, np.int32)
+
+
 def check_inputs(
     init_mean: Array | np.ndarray,
     T: Array | int,
@@ -320,5 +340,4 @@ class Solver:
     def __call__(self, key: Array, init_mean: Array, T: Array | int, schedule: schedules_lib.Schedule) -> SampleResult:
         """Solve from ``init_mean`` ``(H, nu)`` with ``T`` levels; see :func:`sample`."""
         check_inputs(init_mean, T, schedule)
-        schedule = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), schedule)
-        return self._solve(key, jnp.asarray(init_mean, jnp.float32), jnp.asarray(T, jnp.int32), schedule)
+        return self._solve(key, as_f32(init_mean), as_i32(T), as_f32_tree(schedule))

@@ -639,11 +639,11 @@ def render_cells(config: Table1Config, runner: Runner, cells: dict, seed: int, o
     written = []
     for task_name in config.tasks:
         task = runner.task(task_name, config.backend)
+        state0 = runner.reset_state(task, seed)
         for m in config.methods:
             rec = cells.get((task_name, m, seed))
             if rec is None:
                 continue
-            state0 = runner.reset_state(task, seed)
             _, _, states = runner.rollout(task, state0, np.asarray(rec["actions"], np.float32))
             path = out / "render" / f"{task_name}-{m}.html"
             _atomic_write_text(path, task.render_html(state0, states))
