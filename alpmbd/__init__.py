@@ -9,18 +9,33 @@ The public API in a few names::
     result.mean, result.info
 """
 
-from alpmbd.methods import METHODS, Method, cem, lp_mbd, make_method, mppi, vp_mbd
+from alpmbd.methods import (
+    METHOD_SPECS,
+    METHODS,
+    Method,
+    MethodParam,
+    MethodSpec,
+    cem,
+    lp_mbd,
+    make_method,
+    mppi,
+    register_method,
+    vp_mbd,
+)
 from alpmbd.sampler import History, SampleInfo, SamplerConfig, SampleResult, Solver, sample
 from alpmbd.schedules import ConstantSchedule, LPSchedule, VPSchedule, make_schedule
 from alpmbd.validation import InputError
 
 __all__ = [
     "METHODS",
+    "METHOD_SPECS",
     "ConstantSchedule",
     "History",
     "InputError",
     "LPSchedule",
     "Method",
+    "MethodParam",
+    "MethodSpec",
     "SampleInfo",
     "SampleResult",
     "SamplerConfig",
@@ -31,6 +46,7 @@ __all__ = [
     "make_method",
     "make_schedule",
     "mppi",
+    "register_method",
     "sample",
     "vp_mbd",
 ]

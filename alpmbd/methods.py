@@ -1,21 +1,33 @@
-"""Named methods: a schedule plus sampler settings (VP-MBD, LP-MBD, MPPI, CEM).
+"""Named methods: a schedule plus sampler settings (VP-MBD, LP-MBD, MPPI, CEM), and their registry.
 
 All four run through :func:`alpmbd.sampler.sample`; they differ only in the schedule
 (VP, LP, constant) and the weighting (softmax for MBD and MPPI, elites for CEM, whose
 std also adapts to its elites).
+
+:data:`METHOD_SPECS` is the one registry every table, plot, help text and CLI choice
+reads (in its order: Table I's column order). A new method is one factory function plus
+one :func:`register_method` call::
+
+    def my_method(sigma=0.5, **config):
+        return Method("mine", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
+
+    register_method(MethodSpec("mine", "Mine", my_method, "tab:green",
+                               (MethodParam("sigma", 0.5, "constant std > 0"),)))
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 from alpmbd import schedules, validation
 from alpmbd.sampler import SamplerConfig
 
-METHODS = ("vp", "lp", "mppi", "cem")
 DEFAULT_BASELINE_SIGMA = 0.3
 """Constant proposal std of the MPPI and CEM baselines (normalized units)."""
+DEFAULT_ELITE_FRACTION = 0.1
+"""CEM's elite fraction."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,13 +54,126 @@ def mppi(sigma: float = DEFAULT_BASELINE_SIGMA, **config: Any) -> Method:
     return Method("mppi", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
 
 
-def cem(sigma: float = DEFAULT_BASELINE_SIGMA, elite_fraction: float = 0.1, **config: Any) -> Method:
+def cem(sigma: float = DEFAULT_BASELINE_SIGMA, elite_fraction: float = DEFAULT_ELITE_FRACTION, **config: Any) -> Method:
     """CEM: initial std ``sigma``, mean of the top ``elite_fraction`` samples, std from the elites."""
     config = {"weighting": "elite", "adapt_std": True, "elite_fraction": elite_fraction, **config}
     return Method("cem", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
 
 
+@dataclasses.dataclass(frozen=True)
+class MethodParam:
+    """A schedule/weighting parameter of a method: the factory's keyword, its default and a help text."""
+
+    name: str
+    default: float
+    help: str
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodSpec:
+    """One registered method.
+
+    Attributes:
+      name: identifier (CLI choice, result keys), e.g. ``"lp"``.
+      label: display name in tables and plots, e.g. ``"LP-MBD"``.
+      factory: ``factory(**params, **sampler_config) -> Method``.
+      colour: matplotlib colour of the method in every figure.
+      params: the method's own parameters (keywords of ``factory``) with their defaults.
+    """
+
+    name: str
+    label: str
+    factory: Callable[..., Method]
+    colour: str
+    params: tuple[MethodParam, ...] = ()
+
+    def defaults(self) -> dict[str, float]:
+        """``{parameter: default}`` of the method's own parameters."""
+        return {p.name: p.default for p in self.params}
+
+    def pick_params(self, values: dict[str, Any]) -> dict[str, float]:
+        """The method's own parameters from ``values`` (a superset, e.g. all CLI options), defaults where None."""
+        return {p.name: p.default if values.get(p.name) is None else values[p.name] for p in self.params}
+
+    def build(self, params: dict[str, Any] | None = None, **config: Any) -> Method:
+        """The method with ``params`` (defaults where missing) and sampler settings ``config``."""
+        params = dict(params or {})
+        unknown = sorted(set(params) - {p.name for p in self.params})
+        if unknown:
+            allowed = ", ".join(p.name for p in self.params) or "none"
+            raise validation.InputError(f"method {self.name} has no parameter {unknown[0]!r} (allowed: {allowed}).")
+        return self.factory(**(self.defaults() | params), **config)
+
+
+METHOD_SPECS: dict[str, MethodSpec] = {}
+"""The registry, in display order (Table I's columns): ``name -> MethodSpec``."""
+
+
+def register_method(spec: MethodSpec) -> MethodSpec:
+    """Add ``spec`` to :data:`METHOD_SPECS` (replacing a spec of the same name); returns it."""
+    if not spec.name or not spec.name.replace("_", "").isalnum():
+        raise validation.InputError(f"method name must be letters, digits or '_', got {spec.name!r}.")
+    METHOD_SPECS[spec.name] = spec
+    return spec
+
+
+def unregister_method(name: str) -> None:
+    """Remove a registered method (for tests and notebooks); unknown names are ignored."""
+    METHOD_SPECS.pop(name, None)
+
+
+def method_names() -> tuple[str, ...]:
+    """Registered method names, in display order."""
+    return tuple(METHOD_SPECS)
+
+
+def get_spec(name: str) -> MethodSpec:
+    """The spec of ``name``; one sentence listing the registered names if unknown."""
+    validation.check_choice("method", name, method_names())
+    return METHOD_SPECS[name]
+
+
 def make_method(name: str, **params: Any) -> Method:
-    """Build a method by name (``vp``, ``lp``, ``mppi``, ``cem``) with its parameters."""
-    validation.check_choice("method", name, METHODS)
-    return {"vp": vp_mbd, "lp": lp_mbd, "mppi": mppi, "cem": cem}[name](**params)
+    """Build a registered method by name with its parameters and sampler settings.
+
+    Keywords that are the method's own parameters (see :attr:`MethodSpec.params`) go to
+    its schedule/weighting; the rest are :class:`~alpmbd.sampler.SamplerConfig` fields.
+    """
+    spec = get_spec(name)
+    own = {p.name for p in spec.params}
+    return spec.factory(
+        **{k: v for k, v in params.items() if k in own}, **{k: v for k, v in params.items() if k not in own}
+    )
+
+
+_SIGMA = MethodParam("sigma", DEFAULT_BASELINE_SIGMA, "constant proposal std > 0")
+register_method(
+    MethodSpec(
+        "cem",
+        "CEM",
+        cem,
+        "tab:gray",
+        (_SIGMA, MethodParam("elite_fraction", DEFAULT_ELITE_FRACTION, "elite fraction in (0, 1]")),
+    )
+)
+register_method(MethodSpec("mppi", "MPPI", mppi, "tab:orange", (_SIGMA,)))
+register_method(
+    MethodSpec(
+        "vp",
+        "VP-MBD",
+        vp_mbd,
+        "tab:blue",
+        (
+            MethodParam("beta0", schedules.DEFAULT_BETA0, "VP first beta in (0, 1)"),
+            MethodParam("beta1", schedules.DEFAULT_BETA1, "VP last beta in (0, 1)"),
+        ),
+    )
+)
+register_method(
+    MethodSpec(
+        "lp", "LP-MBD", lp_mbd, "tab:red", (MethodParam("sigma_max", schedules.DEFAULT_SIGMA_MAX, "LP top std > 0"),)
+    )
+)
+
+METHODS = method_names()
+"""The built-in method names (a snapshot; :func:`method_names` sees later registrations)."""

@@ -1,4 +1,4 @@
-"""The one sampler loop of VP-MBD, LP-MBD, MPPI and CEM (DESIGN section 1).
+"""The one sampler loop of VP-MBD, LP-MBD, MPPI and CEM.
 
 ::
 
@@ -76,7 +76,7 @@ class SamplerConfig:
     def __post_init__(self) -> None:
         validation.check_int_at_least("num_samples", self.num_samples, 1)
         validation.check_positive("temperature", self.temperature)
-        validation.check_choice("weighting", self.weighting, weighting.WEIGHTINGS)
+        validation.check_choice("weighting", self.weighting, tuple(weighting.WEIGHTINGS))
         validation.check_half_open_interval("elite_fraction", self.elite_fraction, 0.0, 1.0)
         if not self.min_std >= 0:
             raise validation.InputError(f"min_std must be >= 0, got {self.min_std!r}.")
@@ -146,11 +146,7 @@ class SampleResult(NamedTuple):
 
 
 def _weights(config: SamplerConfig, scores: Array, valid: Array) -> Array:
-    if config.weighting == "normalized":
-        return weighting.normalized_softmax(scores, valid, config.temperature)
-    if config.weighting == "raw":
-        return weighting.raw_softmax(scores, valid, config.temperature)
-    return weighting.elite_mean(scores, valid, config.num_elites)
+    return weighting.WEIGHTINGS[config.weighting](scores, valid, config.temperature, config.num_elites)
 
 
 def sample(

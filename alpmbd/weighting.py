@@ -1,4 +1,4 @@
-"""Sample weightings of the MBD sampler family (DESIGN section 1).
+"""Sample weightings of the MBD sampler family.
 
 Each weighting maps scores ``R`` (shape ``(N,)``, higher is better) and a validity mask
 (shape ``(N,)``: finite and feasible samples) to non-negative weights that sum to one
@@ -8,12 +8,13 @@ exactly zero weight, so a non-finite reward never reaches the weighted mean.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import jax
 import jax.numpy as jnp
 
 Array = jax.Array
 
-WEIGHTINGS = ("normalized", "raw", "elite")
 
 
 def _masked_softmax(logits: Array, valid: Array) -> Array:
@@ -51,3 +52,14 @@ def elite_mean(scores: Array, valid: Array, num_elites: int) -> Array:
     chosen = jnp.zeros(scores.shape, bool).at[idx].set(valid[idx])
     count = chosen.sum()
     return jnp.where(chosen, 1.0 / jnp.maximum(count, 1), 0.0)
+
+
+Weighting = Callable[[Array, Array, float, int], Array]
+"""``(scores (N,), valid (N,), temperature, num_elites) -> weights (N,)``."""
+
+WEIGHTINGS: dict[str, Weighting] = {
+    "normalized": lambda scores, valid, temperature, num_elites: normalized_softmax(scores, valid, temperature),
+    "raw": lambda scores, valid, temperature, num_elites: raw_softmax(scores, valid, temperature),
+    "elite": lambda scores, valid, temperature, num_elites: elite_mean(scores, valid, num_elites),
+}
+"""The weighting table :class:`~alpmbd.sampler.SamplerConfig` ``weighting`` names; add an entry for a new one."""

@@ -13,7 +13,6 @@ PRNG keys must be stored as raw ``uint32`` key data (``jax.random.key_data``).
 from __future__ import annotations
 
 import json
-import os
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -21,27 +20,14 @@ from typing import Any
 import jax
 import numpy as np
 
+from alpmbd import io
+from alpmbd.io import atomic_write
 from alpmbd.validation import InputError
 
 
 def _flatten(tree: Any) -> dict[str, np.ndarray]:
     leaves, _ = jax.tree_util.tree_flatten_with_path(tree)
     return {jax.tree_util.keystr(path): np.asarray(leaf) for path, leaf in leaves}
-
-
-def atomic_write(path: Path, write) -> None:
-    """Write ``path`` through ``write(binary file)`` atomically: a temporary file, fsync, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def save_pytree(path: str | Path, tree: Any) -> None:
@@ -85,8 +71,7 @@ def load_pytree(path: str | Path, template: Any) -> Any:
 
 def save_json(path: str | Path, payload: Any) -> None:
     """Write ``payload`` as indented JSON (no NaN), atomically."""
-    text = json.dumps(payload, indent=2, allow_nan=False).encode()
-    atomic_write(Path(path), lambda f: f.write(text))
+    io.write_json(path, payload)
 
 
 def load_json(path: str | Path) -> Any:

@@ -237,7 +237,7 @@ def _cell_key(config: Table1Config, task, method: str, seed: int) -> dict:
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
-    from alpmbd.adaptive.checkpoint import atomic_write
+    from alpmbd.io import atomic_write
 
     atomic_write(path, lambda f: f.write(text.encode()))
 

@@ -24,11 +24,10 @@ from alpmbd import mpc, sampler, validation
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy
 from alpmbd.experiments import adaptive_run, vehicle_tracking
+from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
 
-SHIPPED_POLICY = Path(__file__).resolve().parent.parent / "policies" / "alp-s"
-"""The trained ALP policy that ships with the package (made by ``alpmbd train``)."""
 
 PAPER_TABLE2 = [
     {"method": "VP-MBD", "T": "17", "sigma_max": "-", "reward": "-3498 ± 116", "runtime_ms": "38.3"},

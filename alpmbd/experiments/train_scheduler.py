@@ -30,6 +30,7 @@ from alpmbd.adaptive import checkpoint, policy_io, ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import ALPSpace, AVPSpace
+from alpmbd.io import atomic_write
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
 
@@ -150,7 +151,7 @@ def _write_curve(path: Path, rows: list[dict]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     data = buf.getvalue().encode()
-    checkpoint.atomic_write(path, lambda f: f.write(data))
+    atomic_write(path, lambda f: f.write(data))
 
 
 def read_curve(path: Path) -> list[dict]:

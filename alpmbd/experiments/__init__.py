@@ -1,0 +1,30 @@
+"""One module (or small subpackage) per paper figure or table, all of one shape.
+
+Every experiment module ``m`` in :data:`EXPERIMENTS` provides:
+
+* ``m.Config``: a frozen dataclass of its settings, validated in ``__post_init__``
+  (bad input raises :class:`~alpmbd.validation.InputError` with one sentence);
+* ``m.run(config, out, progress=True) -> payload``: does the work and always writes its
+  files under ``out`` (atomically, through :mod:`alpmbd.io`); it validates everything
+  before it writes anything; ``payload`` is the JSON-able result it wrote;
+* ``m.format_summary(payload) -> str``: the text the CLI prints;
+* ``m.add_subcommand(subparsers)``: registers its ``alpmbd`` subcommand, whose handler
+  (``set_defaults(func=...)``) returns the exit status.
+
+Shared statistics, the plotting setup and the CLI's common options live in
+:mod:`alpmbd.experiments.common`. The CLI (:mod:`alpmbd.cli`) only loops over
+:data:`EXPERIMENTS`; a new experiment is one module plus one entry here.
+"""
+
+EXPERIMENTS: tuple[str, ...] = (
+    "schedule",
+    "numerics_1d",
+    "numerics_2d",
+    "table1",
+    "vehicle_tracking",
+    "train_scheduler",
+    "table2",
+    "generalization",
+    "demo",
+)
+"""Module names under :mod:`alpmbd.experiments`, in the order ``alpmbd --help`` lists them."""
