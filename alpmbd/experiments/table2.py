@@ -28,7 +28,6 @@ from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
 
-
 PAPER_TABLE2 = [
     {"method": "VP-MBD", "T": "17", "sigma_max": "-", "reward": "-3498 ± 116", "runtime_ms": "38.3"},
     {"method": "LP-MBD", "T": "17", "sigma_max": "1.8", "reward": "-3465 ± 147", "runtime_ms": "36.9"},
