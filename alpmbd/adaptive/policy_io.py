@@ -15,11 +15,10 @@ import jax
 
 from alpmbd.adaptive import checkpoint
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
-from alpmbd.adaptive.spaces import ALPSpace, AVPSpace, Space
+from alpmbd.adaptive.spaces import SPACES, Space
 from alpmbd.validation import InputError
 
 FORMAT_VERSION = 1
-SPACES = {"alp": ALPSpace, "avp": AVPSpace}
 
 
 def space_to_dict(space: Space) -> dict:

@@ -157,3 +157,33 @@ class AVPSpace:
 
 
 Space = ALPSpace | AVPSpace
+
+SPACES: dict[str, type] = {}
+"""The registry of scheduler action spaces: ``kind -> class`` (``alp``, ``avp``); every
+config, CLI choice and policy file reads it. Add a space with :func:`register_space`."""
+
+SPACE_LABELS: dict[str, str] = {}
+"""Display name of each registered space (``ALP-MBD``, ``AVP-MBD``)."""
+
+
+def register_space(cls: type, label: str) -> type:
+    """Add the action-space class ``cls`` (with a ``kind`` class attribute) to :data:`SPACES`."""
+    SPACES[cls.kind] = cls
+    SPACE_LABELS[cls.kind] = label
+    return cls
+
+
+def space_kinds() -> tuple[str, ...]:
+    """Registered space kinds, in registration order."""
+    return tuple(SPACES)
+
+
+def make_space(kind: str, **params) -> Space:
+    """The space ``kind`` with its parameters; one sentence listing the kinds if unknown."""
+    validation.check_choice("scheduler", kind, space_kinds())
+    return SPACES[kind](**params)
+
+
+register_space(ALPSpace, "ALP-MBD")
+register_space(AVPSpace, "AVP-MBD")
+
