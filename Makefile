@@ -1,22 +1,22 @@
 # Two entry points for a fresh machine: `make demo` and `make test`.
-# Each creates the virtual environment (.venv) with the pinned dependencies on first use.
+# Each creates the virtual environment (.venv) with the exact tested set (constraints.txt) on first use.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
 .PHONY: demo test lint bench clean
 
-$(VENV)/.installed: pyproject.toml
+$(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[all,dev]'
 	touch $@
 
 demo: $(VENV)/.installed
 	$(BIN)/alpmbd demo
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check alpmbd tests benchmarks
+	$(BIN)/ruff check alpmbd tests benchmarks examples
 
 test: lint
 	$(BIN)/pytest

@@ -5,12 +5,13 @@ first one, and warm start the next plan by shifting the last plan one step (the 
 control is repeated). ``T`` and the schedule may change at every step (that is what the
 adaptive scheduler does) without recompiling.
 
-A *task* is any object with
+A *task* is any :class:`~alpmbd.tasks.base.MPCTask`: an object with
 
 * ``control_dim: int``;
 * ``step(state, u) -> (state, metrics)`` where ``metrics.reward`` is the step reward and
   ``state.done`` says the episode is over (a done state stays as it is);
-* ``plan_reward(state) -> reward_fn`` with ``reward_fn: (N, H, nu) -> (N,)``.
+* ``plan_reward(state) -> reward_fn`` with ``reward_fn: (N, H, nu) -> (N,)``;
+* ``reset(...) -> state`` (used by the callers, not here).
 
 Two ways to run it:
 
@@ -31,6 +32,7 @@ import numpy as np
 
 from alpmbd import sampler, validation
 from alpmbd import schedules as schedules_lib
+from alpmbd.tasks.base import MPCTask
 
 Array = jax.Array
 
@@ -75,8 +77,9 @@ def step_compiler_options() -> dict:
 
     On a CPU, XLA (jax 0.10) hands small dots and reductions to YNNPACK "library
     fusions"; at MPC sizes (``N = 100, H = 50``) their call overhead outweighs the
-    kernels, and turning them off (``xla_cpu_experimental_ynn_fusion_type=""``) makes
-    a vehicle control step about 1.2x faster (``benchmarks/vehicle_mpc.py`` measures both).
+    kernels, so they are turned off (``xla_cpu_experimental_ynn_fusion_type=""``);
+    ``benchmarks/vehicle_mpc.py`` times a vehicle control step with and without them
+    (the measured ratio is in ``docs/conventions.md``).
     Other platforms: no options.
     """
     if jax.default_backend() != "cpu":
@@ -95,7 +98,7 @@ def shift_plan(plan: Array) -> Array:
 
 
 def plan_step(
-    task: Any,
+    task: MPCTask,
     config: MPCConfig,
     key: Array,
     state: Any,
@@ -139,7 +142,7 @@ class EpisodeResult(NamedTuple):
 
 
 def run_episode(
-    task: Any,
+    task: MPCTask,
     config: MPCConfig,
     key: Array,
     state0: Any,
@@ -190,17 +193,17 @@ class Controller:
     schedule parameters can change per call without recompiling; an unchanged ``(T,
     schedule)`` pair (the same schedule object) is checked and converted only once.
     For the lowest latency, make the per-step keys ahead of time
-    (``list(jax.random.split(key, steps))``): ``jax.random.key(i)`` inside the loop costs
-    about 0.07 ms per call on a CPU.
+    (``list(jax.random.split(key, steps))``): making ``jax.random.key(i)`` inside the
+    loop adds its own dispatch to every call.
 
     Args:
-      task: the task (``control_dim``, ``step``, ``plan_reward``).
+      task: the task (an :class:`~alpmbd.tasks.base.MPCTask`: ``control_dim``, ``step``, ``plan_reward``).
       config: horizon and sampler.
       compiler_options: XLA options of the compiled step (default:
         :func:`step_compiler_options`; ``{}`` for XLA's defaults).
     """
 
-    def __init__(self, task: Any, config: MPCConfig = MPCConfig(), compiler_options: dict | None = None) -> None:
+    def __init__(self, task: MPCTask, config: MPCConfig = MPCConfig(), compiler_options: dict | None = None) -> None:
         self.task = task
         self.config = config
         self.trace_count = 0

@@ -1,23 +1,34 @@
 """Gaussian noise for the sampler: a fast counter-based source and the plain ``jax.random`` one.
 
-The sampler draws ``N * H * nu`` standard normals at every level. On a CPU,
-``jax.random.normal`` (threefry) spends about 11 ns per number -- most of a control
-step's budget -- plus a fixed cost per ``split``/draw inside the loop. The ``"counter"``
-source instead hashes a per-element counter:
+The sampler draws ``N * H * nu`` standard normals at every level. Two sources
+(:data:`NOISE_SOURCES`, the ``noise`` option of :class:`alpmbd.sampler.SamplerConfig`):
 
-* the solve's key is turned into two 32-bit words once (``key_data``, mixed);
-* each level mixes its index into those words (scalar work, no threefry call);
-* element ``c`` of the level gets ``bits = fmix32(fmix32(c ^ k0) + k1)``, two rounds of
-  MurmurHash3's 32-bit finalizer (a bijective avalanche mix), i.e. a keyed hash of
-  the counter: integer multiplies and shifts that XLA vectorizes;
-* pairs of 24-bit uniforms become pairs of normals by the Box-Muller transform (with
-  the polynomial ``sincos_bounded`` of :mod:`alpmbd.fastmath`); :func:`bits_to_normal` offers
-  the erfinv transform that ``jax.random.normal`` uses, at about twice the cost.
+* ``"counter"`` (the default) hashes a per-element counter:
 
-Streams for different keys or levels differ in at least one hash key word, so they are
-unrelated outputs of the hash. ``tests/test_noise.py`` checks moments, normality,
-and correlations across samples, levels and calls; the vehicle benchmark reports the
-solution quality of both sources side by side.
+  - the solve's key is turned into two 32-bit words once (``key_data``, mixed; any key
+    implementation);
+  - each level mixes its index into those words (scalar work, no generator call);
+  - element ``c`` of the level gets ``bits = fmix32(fmix32(c ^ k0) + k1)``, two rounds of
+    MurmurHash3's 32-bit finalizer (a bijective avalanche mix), i.e. a keyed hash of
+    the counter: integer multiplies and shifts that XLA vectorizes;
+  - pairs of 24-bit uniforms become pairs of normals by the Box-Muller transform (with
+    the polynomial ``sincos_bounded`` of :mod:`alpmbd.fastmath`); :func:`bits_to_normal`
+    offers the erfinv transform that ``jax.random.normal`` uses, at about twice the cost.
+
+  Streams for different keys or levels differ in at least one hash key word, so they are
+  unrelated outputs of the hash.
+* ``"jax"``: ``jax.random.normal(fold_in(key, level))`` (:func:`jax_normal`), from
+  whichever generator the key carries: ``jax.random.key(seed)`` gives threefry2x32,
+  ``jax.random.key(seed, impl="philox4x32" | "rbg" | "unsafe_rbg")`` the others.
+
+The name ``"threefry"`` (what ``"jax"`` was called while threefry was the only generator
+in use) is still accepted and means ``"jax"`` (:data:`NOISE_ALIASES`,
+:func:`canonical_source`): with a threefry key (what ``jax.random.key(seed)`` makes) it
+draws the same numbers as ``"threefry"`` did.
+
+``tests/test_noise.py`` checks moments, normality, and correlations across samples,
+levels and calls; ``benchmarks/vehicle_mpc.py`` times both sources (``"jax"`` with a key
+of every implementation) and reports their solution quality side by side.
 """
 
 from __future__ import annotations
@@ -27,13 +38,27 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from alpmbd import fastmath
+from alpmbd import fastmath, validation
 
 Array = jax.Array
 
-NOISE_SOURCES = ("counter", "threefry")
+NOISE_SOURCES = ("counter", "jax")
+"""Accepted values of ``SamplerConfig.noise``."""
+
+NOISE_ALIASES = {"threefry": "jax"}
+"""Former names of a source: ``"threefry"`` is read as ``"jax"``."""
+
+KEY_IMPLS = ("threefry2x32", "philox4x32", "rbg", "unsafe_rbg")
+"""PRNG key implementations of ``jax.random.key(seed, impl=...)``; both sources take any of them."""
 
 _GOLDEN = np.uint32(0x9E3779B9)
+
+
+def canonical_source(name: str) -> str:
+    """The source ``name`` stands for (an alias maps to its source); one sentence if unknown."""
+    name = NOISE_ALIASES.get(name, name)
+    validation.check_choice("noise", name, NOISE_SOURCES)
+    return name
 
 
 def _fmix32(x: Array) -> Array:
@@ -97,6 +122,9 @@ def counter_normal(words: Array, level: Array, shape: tuple[int, ...]) -> Array:
     return jnp.concatenate([r * cos, r * sin])[:size].reshape(shape)
 
 
-def threefry_normal(key: Array, level: Array, shape: tuple[int, ...]) -> Array:
-    """The plain ``jax.random`` reference: ``normal(fold_in(key, level), shape)``."""
+def jax_normal(key: Array, level: Array, shape: tuple[int, ...]) -> Array:
+    """The plain ``jax.random`` source: ``normal(fold_in(key, level), shape)`` float32.
+
+    Uses the generator ``key`` carries (threefry2x32, philox4x32, rbg or unsafe_rbg).
+    """
     return jax.random.normal(jax.random.fold_in(key, level), shape, jnp.float32)

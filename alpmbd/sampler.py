@@ -58,8 +58,11 @@ class SamplerConfig:
         clipped to it.
       history: how many levels of per-level history to record (0 = none); must be at
         least ``T - 1`` to see every level. Costs ``history * N * H * nu`` floats.
-      noise: ``"counter"`` (fast keyed-hash normals, :mod:`alpmbd.noise`) or
-        ``"threefry"`` (plain ``jax.random.normal``). Both are deterministic given the key.
+      noise: ``"counter"`` (fast keyed-hash normals, :mod:`alpmbd.noise`) or ``"jax"``
+        (plain ``jax.random.normal`` from the generator the key carries: threefry2x32,
+        philox4x32, rbg or unsafe_rbg). Both are deterministic given the key. The former
+        name ``"threefry"`` is accepted and stored as ``"jax"`` (same numbers for a
+        threefry key, and the same compiled solve).
     """
 
     num_samples: int = 100
@@ -82,7 +85,7 @@ class SamplerConfig:
             raise validation.InputError(f"min_std must be >= 0, got {self.min_std!r}.")
         validation.check_bounds("bounds", self.low, self.high)
         validation.check_int_at_least("history", self.history, 0)
-        validation.check_choice("noise", self.noise, noise.NOISE_SOURCES)
+        object.__setattr__(self, "noise", noise.canonical_source(self.noise))
 
     @property
     def num_elites(self) -> int:
@@ -194,7 +197,7 @@ def sample(
     def draw(j: Array) -> Array:
         if config.noise == "counter":
             return noise.counter_normal(words, j, (N, H, nu))
-        return noise.threefry_normal(key, j, (N, H, nu))
+        return noise.jax_normal(key, j, (N, H, nu))
 
     def body(j, carry):
         mean, std_adapted, sched_state, best, mean_r, n_fb, n_nf, hist = carry
@@ -272,7 +275,7 @@ def sample(
 def as_f32(x: Any) -> Any:
     """``x`` as float32 without a device transfer for Python/NumPy values (cheap per call).
 
-    ``jnp.asarray`` on a Python scalar costs tens of microseconds on a CPU; a NumPy
+    ``jnp.asarray`` on a Python scalar dispatches a device transfer; a NumPy
     array is handed to the compiled function by ``jit``'s fast path. JAX arrays are cast
     with ``astype`` (a no-op when they are float32 already).
     """

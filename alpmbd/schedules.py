@@ -1,4 +1,4 @@
-"""Noise schedules of the MBD sampler family (DESIGN section 1).
+"""Noise schedules of the MBD sampler family: VP, LP and constant.
 
 A schedule maps a noise *level* ``i`` in ``0 .. T-1`` to the standard deviation
 ``sigma_i`` of the Gaussian proposal around the current mean. ``T`` counts the levels,

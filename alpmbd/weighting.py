@@ -16,7 +16,6 @@ import jax.numpy as jnp
 Array = jax.Array
 
 
-
 def _masked_softmax(logits: Array, valid: Array) -> Array:
     logits = jnp.where(valid, logits, -jnp.inf)
     top = jnp.max(jnp.where(valid, logits, -jnp.inf))

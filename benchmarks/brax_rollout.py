@@ -14,7 +14,8 @@ JAX initializes), and measures per task, after compile:
 
 Prints one JSON object: both device counts side by side, the speed-up ``K over 1``, and the
 wall time the whole ``table1`` sweep would take at this budget on K devices, projected from
-the measured iteration and compile times (``4 methods x seeds`` cells per task). The
+the measured iteration and compile times (``methods x seeds`` cells per task, every
+registered method costed as LP-MBD). The
 load average of the machine is recorded before and after (other processes slow it down).
 
     python benchmarks/brax_rollout.py [--devices 1,2] [--tasks ant,...] [--samples 128] [--T 12]
@@ -33,8 +34,6 @@ import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-TASKS = ("ant", "halfcheetah", "hopper", "walker2d", "reacher", "pusher")
 
 
 def worker(args: argparse.Namespace) -> dict:
@@ -118,7 +117,7 @@ def solve_stats(runner, config, task, state0, repeats: int) -> dict:
 
 
 def run_worker(k: int, argv: list[str]) -> dict:
-    from alpmbd.experiments.table1 import host_device_flags
+    from alpmbd.devices import host_device_flags
 
     env = dict(os.environ, XLA_FLAGS=host_device_flags(k, os.environ.get("XLA_FLAGS")))
     proc = subprocess.run(
@@ -132,9 +131,13 @@ def run_worker(k: int, argv: list[str]) -> dict:
 
 
 def main() -> None:
+    from alpmbd import methods
+    from alpmbd.experiments import table1
+    from alpmbd.tasks import brax_tasks  # the registry only: Brax itself is imported by the workers
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--devices", default="1,2", help="device counts to compare, the first is the baseline [1,2]")
-    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--tasks", default=",".join(brax_tasks.TABLE_TASKS), help="comma-separated [all, paper order]")
     parser.add_argument("--samples", type=int, default=None, help="N [table1's quick N]")
     parser.add_argument("--T", type=int, default=None, help="noise levels [table1's quick T]")
     parser.add_argument("--horizon", type=int, default=None, help="H [table1's quick H]")
@@ -146,8 +149,6 @@ def main() -> None:
     parser.add_argument("--rollout-only", action="store_true", help="skip the solves (steps/s and compile only)")
     parser.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
-
-    from alpmbd.experiments import table1
 
     quick = table1.QUICK
     args.samples = quick.num_samples if args.samples is None else args.samples
@@ -175,11 +176,12 @@ def main() -> None:
             if not args.rollout_only:
                 entry[f"speedup_{k}_over_{base}"]["iteration"] = old["iteration_ms"] / new["iteration_ms"]
         per_task[name] = entry
-    cells_per_task = 4 * args.seeds
+    num_methods = len(methods.method_names())
+    cells_per_task = num_methods * args.seeds
     projection = {}
     for k in [] if args.rollout_only else counts:
         solve_s = sum(cells_per_task * r["solve_ms"]["median_ms"] / 1e3 for r in runs[k]["tasks"].values())
-        compile_s = sum(4 * r["solve_compile_s"] + r["rollout_compile_s"] for r in runs[k]["tasks"].values())
+        compile_s = sum(num_methods * r["solve_compile_s"] + r["rollout_compile_s"] for r in runs[k]["tasks"].values())
         projection[f"devices_{k}"] = {"solve_s": solve_s, "compile_s": compile_s, "total_s": solve_s + compile_s}
     print(
         json.dumps(
@@ -190,7 +192,7 @@ def main() -> None:
                 "projected_table1_sweep": projection
                 | {
                     "cells": cells_per_task * len(per_task),
-                    "note": "4 solve compiles + 1 rollout compile (zero-action score and render) per task",
+                    "note": f"{num_methods} solve compiles + 1 rollout compile (zero-action score and render) per task",
                 },
                 "machine": {
                     "cpu_count": os.cpu_count(),

@@ -3,12 +3,17 @@
 Prints one JSON object with
 * the median / p95 latency of a control step after compile (the public per-step call,
   keys split ahead of time), for the counter-based noise (default) and the plain
-  ``jax.random`` (threefry) noise, and a straightforward NumPy implementation of the same
-  control step, run in the same process (ratios); also the same step compiled with XLA's
-  default options (YNNPACK fusions on) and with a ``jax.random.key`` made inside each call;
+  ``jax.random`` noise (``noise="jax"``; default keys, threefry2x32), and a
+  straightforward NumPy implementation of the same control step, run in the same process
+  (ratios); also the same step compiled with XLA's default options (YNNPACK fusions on)
+  and with a ``jax.random.key`` made inside each call;
+* noise by key implementation: the control-step latency and the S-track episode reward
+  of both noise sources with keys of every implementation ``jax.random.key(seed,
+  impl=...)`` offers (threefry2x32, philox4x32, rbg, unsafe_rbg), with the ratios of
+  each ``"jax"`` variant to the counter noise and to the default threefry key;
 * the latency for ``T`` in {5, 17, 30} (linear in ``T``);
-* where the time goes: the reward (rollout + scoring) and the noise of one level, each
-  timed alone inside a compiled loop;
+* where the time goes: the reward (rollout + scoring) and the noise of one level (each
+  source and key implementation), each timed alone inside a compiled loop;
 * solution quality: the mean episode reward on the S track for both noise sources;
 * peak resident memory of the process.
 
@@ -75,21 +80,26 @@ def numpy_step(
     return mean
 
 
-def controller_latency(task, method, T, repeats, compiler_options=None, fresh_keys=False) -> dict:
+def controller_latency(
+    task, method, T, repeats, compiler_options=None, fresh_keys=False, impl: str = "threefry2x32"
+) -> dict:
     """Median latency of the public per-step call ``ctrl(key, state, plan, T, schedule)``.
 
-    Keys are split ahead of time (outside the timing), as a real-time loop would; with
-    ``fresh_keys`` each call makes its key with ``jax.random.key(i)`` inside the timing.
+    Keys (of the PRNG implementation ``impl``) are split ahead of time (outside the
+    timing), as a real-time loop would; with ``fresh_keys`` each call makes its key with
+    ``jax.random.key(i, impl=impl)`` inside the timing.
     """
     ctrl = mpc.Controller(task, mpc.MPCConfig(horizon=H, sampler=method.config), compiler_options)
     state, plan = task.reset(), ctrl.initial_plan()
     if fresh_keys:
         counter = iter(range(10**6))
         return median_ms(
-            lambda: jax.block_until_ready(ctrl(jax.random.key(next(counter)), state, plan, T, method.schedule)[0]),
+            lambda: jax.block_until_ready(
+                ctrl(jax.random.key(next(counter), impl=impl), state, plan, T, method.schedule)[0]
+            ),
             repeats,
         )
-    keys = iter(list(jax.random.split(jax.random.key(0), repeats + 2)))
+    keys = iter(list(jax.random.split(jax.random.key(0, impl=impl), repeats + 2)))
     return median_ms(lambda: jax.block_until_ready(ctrl(next(keys), state, plan, T, method.schedule)[0]), repeats)
 
 
@@ -103,12 +113,13 @@ def per_level_us(fn, repeats: int, levels: int = 16) -> float:
     return median_ms(lambda: jax.block_until_ready(loop()), repeats)["median_ms"] * 1e3 / levels
 
 
-def episode_reward(task, method, episodes: int) -> dict:
+def episode_reward(task, method, episodes: int, impl: str = "threefry2x32") -> dict:
+    """Summed per-step reward of ``episodes`` S-track episodes (``T = 17``), keys of implementation ``impl``."""
     config = mpc.MPCConfig(horizon=H, sampler=method.config)
     run = jax.jit(
         jax.vmap(lambda k: mpc.run_episode(task, config, k, task.reset(), task.max_steps, 17, method.schedule))
     )
-    ep = run(jax.random.split(jax.random.key(0), episodes))
+    ep = run(jax.random.split(jax.random.key(0, impl=impl), episodes))
     valid = np.asarray(ep.valid)
     rewards = [float(np.asarray(ep.metrics.reward)[i][valid[i]].sum()) for i in range(episodes)]
     collisions = [int(np.asarray(ep.metrics.collision)[i][valid[i]].sum()) for i in range(episodes)]
@@ -120,6 +131,35 @@ def episode_reward(task, method, episodes: int) -> dict:
     }
 
 
+def noise_by_key_impl(task, sources: dict, repeats: int, episodes: int, known: dict) -> dict:
+    """Control-step latency and episode reward of each noise source with keys of each implementation.
+
+    ``sources`` maps a noise name to its method; ``known`` holds measurements already taken
+    (``(source, impl) -> (latency, episode)``), which are reused instead of re-measured.
+    """
+    step, reward = {}, {}
+    for source, method in sources.items():
+        step[source], reward[source] = {}, {}
+        for impl in noise.KEY_IMPLS:
+            if (source, impl) in known:
+                step[source][impl], reward[source][impl] = known[(source, impl)]
+                continue
+            step[source][impl] = controller_latency(task, method, 17, repeats, impl=impl)
+            reward[source][impl] = episode_reward(task, method, episodes, impl=impl)
+    counter_ms = step["counter"]["threefry2x32"]["median_ms"]
+    jax_default_ms = step["jax"]["threefry2x32"]["median_ms"]
+    return {
+        "control_step_ms": step,
+        "episode_reward_s_track": reward,
+        "ratios": {
+            "jax_over_counter": {i: step["jax"][i]["median_ms"] / counter_ms for i in noise.KEY_IMPLS},
+            "jax_over_jax_threefry": {i: step["jax"][i]["median_ms"] / jax_default_ms for i in noise.KEY_IMPLS},
+            "counter_over_counter_threefry": {i: step["counter"][i]["median_ms"] / counter_ms for i in noise.KEY_IMPLS},
+        },
+        "fastest_jax_impl": min(noise.KEY_IMPLS, key=lambda i: step["jax"][i]["median_ms"]),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=200)
@@ -128,10 +168,10 @@ def main() -> None:
 
     task = vehicle.make_task("s")
     lp_counter = methods.lp_mbd(1.8, num_samples=N)
-    lp_threefry = methods.lp_mbd(1.8, num_samples=N, noise="threefry")
+    lp_jax = methods.lp_mbd(1.8, num_samples=N, noise="jax")
 
     counter = controller_latency(task, lp_counter, 17, args.repeats)
-    threefry = controller_latency(task, lp_threefry, 17, args.repeats)
+    jax_noise = controller_latency(task, lp_jax, 17, args.repeats)
     xla_defaults = controller_latency(task, lp_counter, 17, args.repeats, compiler_options={})
     fresh_keys = controller_latency(task, lp_counter, 17, args.repeats, fresh_keys=True)
     rng = np.random.default_rng(0)
@@ -147,15 +187,28 @@ def main() -> None:
     breakdown = {
         "reward_us": per_level_us(lambda i: reward(U0 * (1.0 - 1e-3 * i)), args.repeats // 2),
         "counter_noise_us": per_level_us(lambda i: noise.counter_normal(words, i, (N, H, 2)), args.repeats // 2),
-        "threefry_noise_us": per_level_us(
-            lambda i: noise.threefry_normal(jax.random.key(0), i, (N, H, 2)), args.repeats // 2
-        ),
+        "jax_noise_us": {
+            impl: per_level_us(
+                lambda i, impl=impl: noise.jax_normal(jax.random.key(0, impl=impl), i, (N, H, 2)), args.repeats // 2
+            )
+            for impl in noise.KEY_IMPLS
+        },
         "empty_loop_us": per_level_us(lambda i: U0[0, 0, 0] * i, args.repeats // 2),
     }
     quality = {
         "counter": episode_reward(task, lp_counter, args.episodes),
-        "threefry": episode_reward(task, lp_threefry, args.episodes),
+        "jax": episode_reward(task, lp_jax, args.episodes),
     }
+    by_impl = noise_by_key_impl(
+        task,
+        {"counter": lp_counter, "jax": lp_jax},
+        args.repeats,
+        args.episodes,
+        known={
+            ("counter", "threefry2x32"): (counter, quality["counter"]),
+            ("jax", "threefry2x32"): (jax_noise, quality["jax"]),
+        },
+    )
     print(
         json.dumps(
             {
@@ -163,7 +216,7 @@ def main() -> None:
                 "problem": {"method": "lp", "T": 17, "sigma_max": 1.8, "N": N, "H": H, "track": "s"},
                 "control_step_ms": {
                     "counter_noise": counter,
-                    "threefry_noise": threefry,
+                    "jax_noise": jax_noise,
                     "numpy": numpy_t,
                     "counter_noise_xla_default_options": xla_defaults,
                     "counter_noise_key_made_each_call": fresh_keys,
@@ -171,11 +224,12 @@ def main() -> None:
                 "compiler_options": mpc.step_compiler_options(),
                 "ratios": {
                     "numpy_over_jax_counter": numpy_t["median_ms"] / counter["median_ms"],
-                    "threefry_over_counter": threefry["median_ms"] / counter["median_ms"],
+                    "jax_noise_over_counter": jax_noise["median_ms"] / counter["median_ms"],
                     "xla_default_options_over_ours": xla_defaults["median_ms"] / counter["median_ms"],
                     "key_made_each_call_over_presplit": fresh_keys["median_ms"] / counter["median_ms"],
                 },
                 "target_2ms_met": counter["median_ms"] <= 2.0,
+                "noise_by_key_impl": by_impl,
                 "latency_by_T_ms": by_T,
                 "latency_linear_fit": linear_fit(list(by_T), list(by_T.values())),
                 "per_level_breakdown": breakdown | {"levels_per_step": 16},

@@ -93,7 +93,7 @@ def test_bad_space_fails_with_one_sentence(kwargs, word):
 
 def test_initial_policy_is_near_uniform_T_and_the_default_sigma():
     space = ALPSpace()
-    policy = SchedulerPolicy(space)
+    policy = SchedulerPolicy(space, PolicyConfig.for_task(vehicle.make_task("s")))
     params = policy.init(jax.random.PRNGKey(0))
     d = policy.dist(params, jnp.asarray([0.3, -0.1, 0.2, 8.0, 1.0]))
     np.testing.assert_allclose(np.asarray(jax.nn.softmax(d.logits)), 1 / space.num_T, rtol=0.1)
@@ -122,7 +122,7 @@ def test_checkpoint_round_trip_is_exact_and_bad_files_fail(tmp_path):
 
 
 def test_policy_files_round_trip_and_reject_another_kind(tmp_path):
-    policy = SchedulerPolicy(ALPSpace(T_max=12), PolicyConfig(hidden=(8,)))
+    policy = SchedulerPolicy(ALPSpace(T_max=12), PolicyConfig(hidden=(8,), obs_scale=vehicle.OBSERVATION_SCALE))
     params = policy.init(jax.random.PRNGKey(1))
     policy_io.save_policy(tmp_path / "p", policy, params, {"seed": 1})
     back, params2, meta = policy_io.load_policy(tmp_path / "p")
@@ -159,7 +159,7 @@ def _easy_setup(w_T: float):
     space = ALPSpace(T_min=2, T_max=10)
     mpc_config = mpc.MPCConfig(horizon=20, sampler=sampler.SamplerConfig(num_samples=32))
     env = SchedulerEnv(task, mpc_config, space, w_T=w_T)
-    return env, SchedulerPolicy(space, PolicyConfig(hidden=(32, 32)))
+    return env, SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(32, 32)))
 
 
 def test_env_cost_follows_the_sampled_T_and_penalty_is_applied():
@@ -241,7 +241,7 @@ def test_resume_from_a_bad_checkpoint_fails_and_overwrites_nothing(tmp_path):
 def test_adaptive_controller_runs_policy_and_solve_in_one_compile():
     task = vehicle.make_task("s")
     space = ALPSpace(T_min=2, T_max=8)
-    policy = SchedulerPolicy(space, PolicyConfig(hidden=(8,)))
+    policy = SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(8,)))
     params = policy.init(jax.random.PRNGKey(0))
     ctrl = AdaptiveController(
         task, mpc.MPCConfig(horizon=10, sampler=sampler.SamplerConfig(num_samples=16)), policy, params
@@ -269,10 +269,9 @@ def test_avp_scheduler_trains_with_the_same_loop(tmp_path):
 
 
 def test_random_training_starts_lie_on_the_track_with_the_right_piece():
-    task = vehicle.make_task("s")
-    env = SchedulerEnv(
-        task, mpc.MPCConfig(horizon=10), ALPSpace(), start_lateral=0.3, start_span=0.7, start_speed_min=0.2
-    )
+    start = vehicle.StartDistribution(lateral=0.3, span=0.7, speed_min=0.2)
+    task = vehicle.make_task("s", start_distribution=start)
+    env = SchedulerEnv(task, mpc.MPCConfig(horizon=10), ALPSpace())
     states = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 64))
     obs = jax.vmap(env.observe)(states)
     progress = np.asarray(states.task_state.progress)
@@ -281,4 +280,64 @@ def test_random_training_starts_lie_on_the_track_with_the_right_piece():
     v = np.asarray(states.task_state.pose[:, 3])
     assert v.min() >= 0.2 * 3.0 - 1e-6 and v.max() <= 3.0 + 1e-6 and v.std() > 0.3
     with pytest.raises(InputError, match="start_span"):
-        SchedulerEnv(task, mpc.MPCConfig(horizon=10), ALPSpace(), start_span=1.0)
+        vehicle.StartDistribution(span=1.0)
+    # the environment's start is the task's own random start, from the first half of the key
+    key = jax.random.PRNGKey(3)
+    direct = task.random_start(jax.random.split(key)[0])
+    leaves = jax.tree_util.tree_leaves
+    for u, w in zip(leaves(env.reset(key).task_state), leaves(direct), strict=True):
+        np.testing.assert_array_equal(np.asarray(u), np.asarray(w))
+
+
+def test_env_and_ppo_pass_the_tasks_metrics_through_untouched():
+    env, policy = _easy_setup(w_T=0.0)
+    state = env.reset(jax.random.PRNGKey(0))
+    _, tr = jax.jit(env.step)(state, D.ScheduleAction(jnp.int32(3), jnp.asarray([1.8])))
+    assert isinstance(tr.metrics, vehicle.StepMetrics)
+    assert float(tr.metrics.reward) == float(tr.task_reward)
+    config = ppo.PPOConfig(num_envs=2, num_steps=4, iterations=1, minibatches=2, epochs=1)
+    _, m = jax.jit(ppo.make_iteration(env, policy, config))(ppo.init_state(env, policy, config))
+    assert isinstance(m.task_metrics_sum, vehicle.StepMetrics)
+    assert float(m.task_metrics_sum.reward) == pytest.approx(float(m.task_reward) * 8, rel=1e-5)
+    assert 0 <= int(m.task_metrics_sum.collision) <= 8
+
+
+def test_policy_config_follows_the_task_and_has_no_vehicle_default():
+    config = PolicyConfig.for_task(vehicle.make_task("s"), hidden=(8,))
+    assert config.obs_scale == vehicle.OBSERVATION_SCALE and config.critic_extra_dim == 2
+    with pytest.raises(TypeError):
+        PolicyConfig(hidden=(8,))  # the observation scale is the task's, never a default
+    with pytest.raises(InputError, match="obs_scale must be finite and > 0"):
+        PolicyConfig(obs_scale=(1.0, 0.0))
+
+
+def test_train_run_is_the_training_command_and_its_options(tmp_path):
+    import argparse
+
+    config = _tiny_train_config(ppo=ppo.PPOConfig(num_envs=2, num_steps=8, iterations=2, minibatches=2, epochs=1))
+    payload = ts.run(config, tmp_path / "t", progress=False, stop_after=1)
+    assert payload["iteration"] == 1 and payload["env_steps"] == 16 and payload["config"] == config.to_dict()
+    resumed = ts.run(ts.TrainConfig(), tmp_path / "t", progress=False, resume=True)
+    assert resumed["iteration"] == 2 and resumed["config"]["T_max"] == 6
+    text = ts.format_summary(resumed)
+    assert text.startswith(f"trained 2 iterations into {tmp_path / 't'}") and "policy.npz" in text
+    rows = ts.read_curve(tmp_path / "t" / "curve.csv")
+    assert list(rows[0]) == list(ts.CURVE_FIELDS) and "collisions" in ts.CURVE_FIELDS
+    assert ts.Config is ts.TrainConfig
+    parser = argparse.ArgumentParser()
+    ts.add_subcommand(parser.add_subparsers(dest="command"))
+    args = vars(parser.parse_args(["train"]))
+    args.pop("func")
+    assert args == {
+        "command": "train",
+        "scheduler": "alp",
+        "track": "s",
+        "steps": None,
+        "w_T": None,
+        "envs": None,
+        "rollout": None,
+        "seed": None,
+        "resume": None,
+        "quiet": False,
+        "out": None,
+    }

@@ -2,7 +2,9 @@
 
 Brax compiles slowly on a CPU, so one :class:`table1.Runner` (compiled solvers, reset
 states, scorers) is shared by the whole module: every test uses the budgets below, and
-the sweep test reuses the solvers compiled by the improvement tests.
+the sweep test reuses the solvers compiled by the improvement tests. The parts of Table I
+that need no Brax compile (registries, configuration, cell keys, report) are in
+``tests/test_table1.py``.
 """
 
 import json
@@ -15,7 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import InputError
+from alpmbd import InputError, devices, schedules
+from alpmbd import methods as methods_lib
 from alpmbd.experiments import table1
 from alpmbd.tasks import brax_tasks
 
@@ -61,7 +64,10 @@ def test_every_method_clearly_beats_the_zero_sequence(runners, task, method):
 
 @pytest.mark.parametrize("name, z0", [("hopper", 1.0), ("walker2d", 1.1)])
 def test_torso_reward_matches_its_definition_on_hand_built_states(name, z0):
-    env = brax_tasks.make_task(name).env
+    task = brax_tasks.make_task(name)
+    spec = brax_tasks.TASK_SPECS[name]
+    assert (task.temperature, task.backend, task.label) == (spec.temperature, spec.backend, spec.label)
+    env = task.env
     assert env.z0 == z0 and env._n_frames == 20 and env.backend == "positional"
     assert env._reset_noise_scale == 5e-3
     cases = [(0.7, z0 - 1.25, 0.0), (-0.3, z0 - 1.25 + 0.4, 0.2), (1.5, 1.6, 0.5)]  # (x, rootz, expected penalty)
@@ -144,6 +150,42 @@ def test_sweep_resumes_and_reproduces_cells_bit_for_bit(runner, tmp_path):
         table1.run(other, tmp_path, progress=False, runner=runner)
 
 
+def _flat(sigma: float = 0.5, **config) -> methods_lib.Method:
+    """A dummy method: a constant std, softmax weights (MPPI under another name)."""
+    schedule = schedules.make_schedule("constant", sigma=sigma)
+    return methods_lib.Method("flat", schedule, methods_lib.SamplerConfig(**config))
+
+
+@pytest.fixture
+def flat_method():
+    spec = methods_lib.MethodSpec(
+        "flat", "Flat-Test", _flat, "tab:green", (methods_lib.MethodParam("sigma", 0.5, "constant std > 0"),)
+    )
+    methods_lib.register_method(spec)
+    try:
+        yield spec
+    finally:
+        methods_lib.unregister_method("flat")
+
+
+def test_a_registered_method_is_a_column_of_the_sweep(runner, tmp_path, flat_method):
+    assert table1.Table1Config().methods == ("cem", "mppi", "vp", "lp", "flat")  # registry order, by default
+    config = _config("hopper", ("flat", "lp"), render=True)
+    payload = table1.run(config, tmp_path, progress=False, runner=runner)
+    assert payload["cells_run"] == 2 and payload["labels"]["methods"] == {"flat": "Flat-Test", "lp": "LP-MBD"}
+    cell = json.loads(table1.cell_path(tmp_path, "hopper", "flat", 0).read_text())
+    assert cell["key"]["params"] == {"sigma": 0.5}  # its registered default: no Table I override is set
+    assert cell["score"] > cell["zero_action_score"]
+    assert cell["history"]["proposal_std"] == pytest.approx([0.5] * (BUDGETS["hopper"][1] - 1))
+    table = json.loads((tmp_path / "table1.json").read_text())
+    assert table["rows"]["hopper"]["methods"]["flat"]["per_seed"] == [cell["score"]]
+    md = (tmp_path / "table1.md").read_text()
+    assert "| Task | LP-MBD | Flat-Test | zero actions |" in md  # columns in registry order, not the selection's
+    assert (tmp_path / "convergence.png").stat().st_size > 10_000
+    assert (tmp_path / "render" / "hopper-flat.html").is_file()
+    assert "Flat-Test" in table1.format_summary(payload)
+
+
 def test_rewards_sharded_over_two_devices_match_one_device_with_an_odd_batch(runners, tmp_path):
     runner = runners["reacher"]
     H = BUDGETS["reacher"][2]
@@ -160,7 +202,7 @@ options = {{"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_leve
 rewards = jax.jit(task.reward_fn(s0, mesh)).lower(Y).compile(options)(Y)
 print(json.dumps({{"devices": len(jax.devices()), "rewards": np.asarray(rewards).tolist()}}))
 """
-    env = dict(os.environ, XLA_FLAGS=table1.host_device_flags(2, os.environ.get("XLA_FLAGS")))
+    env = dict(os.environ, XLA_FLAGS=devices.host_device_flags(2, os.environ.get("XLA_FLAGS")))
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])

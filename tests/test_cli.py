@@ -1,12 +1,34 @@
-"""The CLI: schedule output, and one-sentence errors with exit status 2."""
+"""The CLI: every experiment's subcommand, schedule output, the demo's wiring, and one-sentence errors with exit 2."""
 
+import argparse
 import json
 import subprocess
 import sys
 
 import pytest
 
-from alpmbd import cli
+from alpmbd import cli, experiments, validation
+from alpmbd.experiments import demo, schedule
+
+
+def _subcommands(parser):
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return action.choices
+
+
+def test_the_parser_has_one_subcommand_per_experiment_in_order():
+    assert list(_subcommands(cli.build_parser())) == [
+        "schedule",
+        "numerics",
+        "numerics2d",
+        "table1",
+        "vehicle",
+        "train",
+        "table2",
+        "generalize",
+        "demo",
+    ]
+    assert len(experiments.EXPERIMENTS) == 9
 
 
 def test_schedule_json_lists_levels_0_to_T_minus_1(capsys):
@@ -17,6 +39,18 @@ def test_schedule_json_lists_levels_0_to_T_minus_1(capsys):
     assert cli.main(["schedule", "vp", "--T", "2", "--json"]) == 0
     std = json.loads(capsys.readouterr().out)["std"]
     assert [round(s, 2) for s in std] == [0.01, 0.1]
+
+
+def test_schedule_module_payload_and_summary():
+    payload = schedule.run(schedule.Config("lp", 4, sigma_max=1.0))
+    assert payload == {"kind": "lp", "T": 4, "std": pytest.approx([0.0, 0.2, 0.5, 1.0]), "sigma_max": 1.0}
+    text = schedule.format_summary(payload).splitlines()
+    assert text[0] == "LP schedule, T=4 (sigma_max=1): proposal std per level"
+    assert len(text) == 5 and text[1].endswith("(clean level, never sampled)") and text[4] == "  level    3: 1"
+    vp = schedule.run(schedule.Config("vp", 3))
+    assert (vp["beta0"], vp["beta1"]) == (1e-4, 1e-2) and len(vp["std"]) == 3
+    with pytest.raises(validation.InputError, match="kind must be one of vp, lp; got 'constant'."):
+        schedule.Config("constant", 4)
 
 
 def test_schedule_plot(tmp_path, capsys):
@@ -32,6 +66,7 @@ def test_schedule_plot(tmp_path, capsys):
         (["schedule", "lp", "--T", "4", "--sigma-max", "0"], "sigma_max must be finite and > 0, got 0."),
         (["schedule", "vp", "--T", "4", "--beta1", "1.2"], "beta1 must lie in (0, 1), got 1.2."),
         (["schedule", "vp", "--T", "4", "--sigma-max", "1"], "--sigma-max applies to the lp schedule"),
+        (["schedule", "lp", "--T", "4", "--beta0", "0.1"], "--beta0/--beta1 apply to the vp schedule, not lp."),
         (["numerics", "--seeds", "0", "--out", "unused"], "--seeds must be an integer >= 1, got 0."),
         (["train", "--scheduler", "xyz", "--out", "unused"], "scheduler must be one of"),
         (["train", "--w-T", "-1", "--out", "unused"], "w_T must be >= 0, got -1.0."),
@@ -58,3 +93,30 @@ def test_console_script_exit_status_and_no_traceback():
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "T must be an integer >= 2, got 0." in proc.stderr
+
+
+def test_demo_runs_table2_then_generalization_into_subfolders(tmp_path, monkeypatch, capsys):
+    calls = []
+
+    def fake_table2(config, out, progress=True):
+        calls.append(("table2", config, out, progress))
+        return {"rows": "T2"}
+
+    def fake_generalization(config, out, progress=True):
+        calls.append(("generalize", config, out, progress))
+        return {"analysis": "GEN"}
+
+    monkeypatch.setattr(demo.table2, "run", fake_table2)
+    monkeypatch.setattr(demo.table2, "format_summary", lambda p: f"table2 summary of {p['rows']}")
+    monkeypatch.setattr(demo.generalization, "run", fake_generalization)
+    monkeypatch.setattr(demo.generalization, "format_summary", lambda p: f"oval summary of {p['analysis']}")
+    assert cli.main(["demo", "--quiet", "--out", str(tmp_path)]) == 0
+    (n1, c1, o1, p1), (n2, c2, o2, p2) = calls
+    assert (n1, o1, p1, c1.seeds) == ("table2", tmp_path / "table2", False, 2)
+    assert c1 == demo.table2.Table2Config(seeds=2)
+    assert (n2, o2, p2) == ("generalize", tmp_path / "generalize", False)
+    assert c2 == demo.generalization.GeneralizationConfig()
+    out = capsys.readouterr().out
+    assert out.startswith("alpmbd demo: ALP-MBD (shipped policy) vs VP-MBD and LP-MBD on the S track, 2 seeds\n")
+    assert "table2 summary of T2\nthe same policy on the unseen oval track:\noval summary of GEN\n" in out
+    assert str(tmp_path / "generalize" / "generalization.png") in out

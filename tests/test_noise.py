@@ -1,4 +1,5 @@
-"""The counter-based noise is standard normal and independent enough for the sampler."""
+"""The counter-based noise is standard normal and independent enough for the sampler; the ``jax`` source
+is ``jax.random.normal`` of the key's generator, and ``threefry`` is its former name."""
 
 import math
 
@@ -88,12 +89,55 @@ def test_same_key_and_level_is_deterministic():
     np.testing.assert_array_equal(_draw(jax.random.key(9), 4), _draw(jax.random.key(9), 4))
 
 
-def test_threefry_reference_is_jax_random_normal():
-    key = jax.random.key(1)
+@pytest.mark.parametrize("impl", noise.KEY_IMPLS)
+def test_jax_source_is_jax_random_normal_of_the_keys_generator(impl):
+    key = jax.random.key(1, impl=impl)
     np.testing.assert_array_equal(
-        np.asarray(noise.threefry_normal(key, 3, (4, 5))),
+        np.asarray(noise.jax_normal(key, 3, (4, 5))),
         np.asarray(jax.random.normal(jax.random.fold_in(key, 3), (4, 5))),
     )
+
+
+def test_jax_source_with_a_default_key_is_threefry():
+    """``jax.random.key(seed)`` is threefry2x32: the ``"jax"`` source keeps the former ``"threefry"`` stream."""
+    key = jax.random.key(1)
+    assert str(jax.random.key_impl(key)) == "threefry2x32"
+    np.testing.assert_array_equal(
+        np.asarray(noise.jax_normal(key, 3, (4, 5))),
+        np.asarray(noise.jax_normal(jax.random.key(1, impl="threefry2x32"), 3, (4, 5))),
+    )
+    other = np.asarray(noise.jax_normal(jax.random.key(1, impl="philox4x32"), 3, (4, 5)))
+    assert not np.array_equal(other, np.asarray(noise.jax_normal(key, 3, (4, 5))))
+
+
+def test_threefry_is_an_alias_of_jax_and_unknown_names_are_one_sentence():
+    from alpmbd import SamplerConfig, validation
+
+    assert noise.canonical_source("threefry") == "jax" and noise.canonical_source("counter") == "counter"
+    old, new = SamplerConfig(noise="threefry"), SamplerConfig(noise="jax")
+    assert old.noise == "jax" and old == new and hash(old) == hash(new)
+    with pytest.raises(validation.InputError, match="noise must be one of counter, jax; got 'philox'."):
+        SamplerConfig(noise="philox")
+
+
+def test_sampler_threefry_alias_draws_the_same_solve_as_jax():
+    from alpmbd import LPSchedule, SamplerConfig, sample
+
+    def reward(Y):
+        return -jnp.sum(Y**2, axis=(1, 2))
+
+    results = [
+        sample(reward, jax.random.key(5), jnp.full((4, 2), 0.5), 6, LPSchedule(1.0), SamplerConfig(32, noise=n))
+        for n in ("threefry", "jax")
+    ]
+    np.testing.assert_array_equal(np.asarray(results[0].mean), np.asarray(results[1].mean))
+
+
+@pytest.mark.parametrize("impl", noise.KEY_IMPLS)
+def test_counter_source_takes_keys_of_every_generator(impl):
+    z = _draw(jax.random.key(2, impl=impl), 0, (100, 500))
+    assert np.all(np.isfinite(z)) and abs(z.mean()) < 4 / math.sqrt(z.size)
+    assert abs(z.var() - 1) < 4 * math.sqrt(2 / z.size)
 
 
 def test_sampler_results_agree_in_quality_for_both_sources():
@@ -112,8 +156,8 @@ def test_sampler_results_agree_in_quality_for_both_sources():
             for s in range(8)
         ]
         finals[source] = np.mean(rewards)
-    assert finals["counter"] > -0.1 and finals["threefry"] > -0.1
-    assert abs(finals["counter"] - finals["threefry"]) < 0.05
+    assert finals["counter"] > -0.1 and finals["jax"] > -0.1
+    assert abs(finals["counter"] - finals["jax"]) < 0.05
 
 
 def test_erfinv_transform_is_standard_normal_too():

@@ -185,3 +185,12 @@ def test_numerics2d_rejects_a_negative_seed(tmp_path):
     args = parser.parse_args(["numerics2d", "--seed", "-1", "--out", str(tmp_path)])
     with pytest.raises(validation.InputError, match="--seed must be an integer >= 0, got -1."):
         args.func(args)
+
+
+def test_study_spaces_come_from_the_registry_in_the_study_order():
+    assert numerics_2d.METHODS == ("avp", "alp")
+    for kind in numerics_2d.METHODS:
+        space = SMALL.space(kind)
+        assert type(space) is spaces.SPACES[kind] and (space.T_min, space.T_max) == (2, 6)
+    with pytest.raises(validation.InputError, match="method must be one of avp, alp; got 'cem'."):
+        SMALL.space("cem")

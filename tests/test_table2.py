@@ -60,3 +60,28 @@ def test_generalization_analysis_numbers_by_hand():
     assert a["T_near_obstacle_vs_elsewhere"] == {"inside": 20.0, "outside": 5.0, "n_inside": 2}
     assert a["corr_T_vs_obstacle_proximity"] == pytest.approx(np.corrcoef([5, 5, 20, 20], [-10, -8, -1, -0.5])[0, 1])
     assert a["T_on_curves_vs_straights"]["inside"] == pytest.approx(12.5)
+
+
+def test_table2_and_generalize_subcommand_options():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="command")
+    table2.add_subcommand(sub)
+    generalization.add_subcommand(sub)
+    for argv, expected in (
+        (["table2"], {"policy": None, "track": "s", "seeds": 5}),
+        (["generalize"], {"policy": None, "track": "oval", "seeds": 1}),
+    ):
+        args = vars(parser.parse_args(argv))
+        assert {k: args[k] for k in expected} == expected and args["out"] is None and not args["quiet"]
+    assert table2.Config is table2.Table2Config and generalization.Config is generalization.GeneralizationConfig
+    assert generalization.GeneralizationConfig().policy == str(table2.SHIPPED_POLICY)
+
+
+def test_generalization_checks_the_policy_before_writing(tmp_path):
+    from alpmbd.validation import InputError
+
+    with pytest.raises(InputError, match="does not exist"):
+        generalization.run(generalization.GeneralizationConfig(policy=str(tmp_path / "none")), tmp_path / "g")
+    assert not (tmp_path / "g").exists()

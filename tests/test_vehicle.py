@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from alpmbd import InputError, methods, mpc, schedules
-from alpmbd.experiments import vehicle_tracking
+from alpmbd.experiments import common, vehicle_tracking
 from alpmbd.tasks import vehicle
 
 TASK = vehicle.make_task("s")
@@ -130,7 +130,7 @@ def test_nonfinite_episode_is_reported_not_averaged():
     }
     record = vehicle_tracking.summarize(episode)
     assert record["episode_reward"] is None and record["nonfinite"]
-    assert vehicle_tracking._mean_std([None, -3.0, -5.0]) == {"mean": -4.0, "std": 1.0, "n": 2}
+    assert common.mean_std([None, -3.0, -5.0]) == {"mean": -4.0, "std": 1.0, "n": 2}
 
 
 def test_blown_up_state_ends_the_episode_as_nonfinite():
@@ -148,7 +148,7 @@ def test_blown_up_state_ends_the_episode_as_nonfinite():
         (lambda: vehicle.VehicleParams(accel_bounds=(1.0, -1.0)), "accel_bounds need low < high"),
         (lambda: TASK.reset(jnp.asarray([500.0, 0.0, 0.0, 1.0])), "initial pose [500.0, 0.0, 0.0, 1.0] is off the map"),
         (lambda: mpc.MPCConfig(horizon=0), "H (horizon) must be an integer >= 1, got 0"),
-        (lambda: vehicle_tracking.VehicleRunConfig(method="pid"), "method must be one of vp, lp, mppi, cem"),
+        (lambda: vehicle_tracking.VehicleRunConfig(method="pid"), "method must be one of cem, mppi, vp, lp"),
     ],
 )
 def test_bad_input_fails_early(make, message):
@@ -171,3 +171,35 @@ def test_vehicle_cli_writes_its_outputs(tmp_path, capsys):
     assert cli.main(["vehicle", "--track", "moon", "--out", str(tmp_path / "x")]) == 2
     assert cli.main(["vehicle", "--T", "1", "--out", str(tmp_path / "x")]) == 2
     assert "T must be an integer >= 2, got 1." in capsys.readouterr().err
+
+
+def test_vehicle_subcommand_options_and_the_method_registry():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    vehicle_tracking.add_subcommand(parser.add_subparsers(dest="command"))
+    args = vars(parser.parse_args(["vehicle"]))
+    args.pop("func")
+    assert args == {
+        "command": "vehicle",
+        "method": "lp",
+        "track": "s",
+        "T": 17,
+        "sigma_max": 1.8,
+        "beta0": 1e-4,
+        "beta1": 1e-2,
+        "sigma": 0.3,
+        "seeds": 5,
+        "samples": 100,
+        "horizon": 50,
+        "quiet": False,
+        "out": None,
+    }
+    assert vehicle_tracking.Config is vehicle_tracking.VehicleRunConfig
+    # every registered method builds through its spec with the config's own parameters
+    for name in methods.method_names():
+        method = vehicle_tracking.VehicleRunConfig(method=name, sigma_max=1.2, sigma=0.4).make_method()
+        spec = methods.get_spec(name)
+        own = spec.pick_params({"sigma_max": 1.2, "sigma": 0.4})
+        assert method == spec.build(own, num_samples=100, temperature=0.1)
+    assert float(vehicle_tracking.VehicleRunConfig(method="lp", sigma_max=1.2).make_method().schedule.sigma_max) == 1.2

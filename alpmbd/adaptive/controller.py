@@ -22,6 +22,7 @@ import jax.numpy as jnp
 from alpmbd import mpc
 from alpmbd.adaptive import distributions as dist_lib
 from alpmbd.adaptive.policy import SchedulerPolicy
+from alpmbd.tasks.base import SchedulableTask
 
 Array = jax.Array
 
@@ -57,7 +58,7 @@ def choose_schedule(policy: SchedulerPolicy, params: Any, obs: Array, key: Array
 
 
 def adaptive_step(
-    task: Any,
+    task: SchedulableTask,
     config: mpc.MPCConfig,
     policy: SchedulerPolicy,
     params: Any,
@@ -80,7 +81,8 @@ class AdaptiveController:
     """The per-step (real-time) ALP/AVP controller: one ``jit`` for policy and solve.
 
     Args:
-      task: the task (vehicle: with ``observation(state)``).
+      task: the task (a :class:`~alpmbd.tasks.base.SchedulableTask`; the policy reads
+        its ``observation(state)``).
       config: MPC horizon and sampler.
       policy: the scheduler policy.
       params: its parameters.
@@ -88,7 +90,12 @@ class AdaptiveController:
     """
 
     def __init__(
-        self, task: Any, config: mpc.MPCConfig, policy: SchedulerPolicy, params: Any, deterministic: bool = True
+        self,
+        task: SchedulableTask,
+        config: mpc.MPCConfig,
+        policy: SchedulerPolicy,
+        params: Any,
+        deterministic: bool = True,
     ) -> None:
         self.task, self.config, self.policy, self.params = task, config, policy, params
         self.deterministic = deterministic

@@ -1,20 +1,21 @@
 """Scheduler and value networks: MLPs on normalized observations (flax.linen).
 
-The scheduler maps an observation ``(obs_dim,)`` (vehicle task: ``(d_lat, d_th, d_vel,
-dx_obs, dy_obs)``) to a :class:`~alpmbd.adaptive.distributions.ScheduleDist`: logits over
-the ``K`` values of ``T``, and the Gaussian mean of the continuous parameters ``z``. The
-log-std of ``z`` is a state-independent learned vector (the usual PPO choice).
+The scheduler maps a task's observation ``(obs_dim,)`` (vehicle task: ``(d_lat, d_th,
+d_vel, dx_obs, dy_obs)``) to a :class:`~alpmbd.adaptive.distributions.ScheduleDist`:
+logits over the ``K`` values of ``T``, and the Gaussian mean of the continuous parameters
+``z``. The log-std of ``z`` is a state-independent learned vector (the usual PPO choice).
 
-Observations are normalized by fixed, documented scales and clipped to ``[-clip, clip]``
-(no running statistics, so a saved policy is fully described by its parameters and
-config). The last layers start small, so the initial policy is close to: uniform over
-``T``, ``z`` at the space's ``init_mean`` with ``init_log_std``.
+Observations are normalized by fixed scales (the task's ``observation_scale``) and
+clipped to ``[-clip, clip]`` (no running statistics, so a saved policy is fully described
+by its parameters and config). The last layers start small, so the initial policy is
+close to: uniform over ``T``, ``z`` at the space's ``init_mean`` with ``init_log_std``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import Any
 
 import flax.linen as nn
 import jax
@@ -23,11 +24,9 @@ import jax.numpy as jnp
 from alpmbd import validation
 from alpmbd.adaptive.distributions import ScheduleDist
 from alpmbd.adaptive.spaces import Space
+from alpmbd.tasks.base import SchedulableTask
 
 Array = jax.Array
-
-VEHICLE_OBS_SCALE = (1.0, 0.5, 1.0, 10.0, 10.0)
-"""Scales of ``(d_lat [m], d_th [rad], d_vel [m/s], dx_obs [m], dy_obs [m])``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,24 +35,45 @@ class PolicyConfig:
 
     Attributes:
       hidden: widths of the hidden layers (tanh), each >= 1.
-      obs_scale: per-component divisor of the observation (length ``obs_dim``).
+      obs_scale: per-component divisor of the observation (length ``obs_dim``, each > 0;
+        a keyword, no default: the task's ``observation_scale``, see :meth:`for_task`).
       obs_clip: normalized observations are clipped to ``[-obs_clip, obs_clip]``.
-      critic_extra_dim: extra inputs only the critic sees during training (the vehicle
-        task: progress along the track and elapsed time, both in [0, 1]); the deployed
-        scheduler never needs them.
+      critic_extra_dim: extra inputs only the critic sees during training (the task's
+        ``critic_features``; the vehicle's progress along the track and elapsed time);
+        the deployed scheduler never needs them.
     """
 
     hidden: tuple[int, ...] = (64, 64)
-    obs_scale: tuple[float, ...] = VEHICLE_OBS_SCALE
+    obs_scale: tuple[float, ...] = dataclasses.field(kw_only=True)
     obs_clip: float = 5.0
-    critic_extra_dim: int = 2
+    critic_extra_dim: int = 0
 
     def __post_init__(self) -> None:
         for width in self.hidden:
             validation.check_int_at_least("hidden layer width", width, 1)
+        if len(self.obs_scale) < 1:
+            raise validation.InputError("obs_scale must hold at least one scale (one per observation component).")
         validation.check_positive("obs_scale", self.obs_scale)
         validation.check_positive("obs_clip", self.obs_clip)
         validation.check_int_at_least("critic_extra_dim", self.critic_extra_dim, 0)
+
+    @classmethod
+    def for_task(cls, task: SchedulableTask, **kwargs: Any) -> PolicyConfig:
+        """The config for ``task``: its ``observation_scale`` and critic-feature length (``kwargs``: the rest).
+
+        Raises:
+          InputError: the task's observation length differs from its scale's.
+        """
+        key = jax.ShapeDtypeStruct((2,), jnp.uint32)
+        state = jax.eval_shape(task.random_start, key)
+        obs = jax.eval_shape(task.observation, state)
+        extra = jax.eval_shape(task.critic_features, state)
+        scale = tuple(float(s) for s in task.observation_scale)
+        if obs.shape != (len(scale),):
+            raise validation.InputError(
+                f"the task's observation has shape {obs.shape}, but its observation_scale has {len(scale)} entries."
+            )
+        return cls(obs_scale=scale, critic_extra_dim=int(extra.shape[0]), **kwargs)
 
     @property
     def obs_dim(self) -> int:
@@ -112,10 +132,14 @@ class SchedulerPolicy:
     """A scheduler policy and its critic, bound to an action space and a config.
 
     ``params = {"actor": ..., "critic": ...}`` is a plain pytree of arrays (what is saved).
+
+    Attributes:
+      space: the action space (what the actor's outputs mean).
+      config: the networks' shape and input normalization (:meth:`PolicyConfig.for_task`).
     """
 
     space: Space
-    config: PolicyConfig = PolicyConfig()
+    config: PolicyConfig
 
     @property
     def actor(self) -> SchedulerNet:

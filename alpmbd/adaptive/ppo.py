@@ -4,7 +4,10 @@ One iteration = ``num_steps`` steps of ``num_envs`` environments under ``vmap`` 
 step samples ``(T, sigma_max)`` per environment, solves the MPC problem with it and
 applies the control), then GAE, then ``epochs`` x ``minibatches`` clipped-surrogate
 updates of the actor and critic (value loss, entropy bonus, global-norm clipping, Adam).
-The reward is the environment's compute-penalized one, ``r - w_T T / T_max``.
+The reward is the environment's compute-penalized one, ``r - w_T T / T_max``. Nothing here
+knows the task: any :class:`~alpmbd.tasks.base.SchedulableTask` in a
+:class:`~alpmbd.adaptive.env.SchedulerEnv` trains the same way, and the task's own
+per-step metrics come back summed over the iteration (:attr:`IterationMetrics.task_metrics_sum`).
 
 Everything an iteration needs and changes lives in :class:`TrainState` (parameters,
 optimizer state, the environments' states, the PRNG key as raw ``uint32`` data and the
@@ -95,14 +98,27 @@ class TrainState(NamedTuple):
 
 
 class IterationMetrics(NamedTuple):
-    """Scalars of one iteration (means over its ``num_envs * num_steps`` steps)."""
+    """Scalars of one iteration (means over its ``num_envs * num_steps`` steps unless noted).
+
+    Attributes:
+      reward, task_reward: mean augmented and task reward per step.
+      T, sigma_max: mean chosen ``T`` and top std.
+      num_clipped: action components clipped into range (a count).
+      task_metrics_sum: the task's metrics pytree, each leaf summed over the iteration's
+        steps (booleans count: the vehicle's ``collision`` leaf is the number of
+        colliding steps).
+      episodes: episodes finished during the iteration.
+      episode_task_return, episode_return: mean task/augmented return of those episodes
+        (NaN when none finished).
+      policy_loss, value_loss, entropy, approx_kl: means over the updates.
+    """
 
     reward: Array
     task_reward: Array
     T: Array
     sigma_max: Array
     num_clipped: Array
-    collisions: Array
+    task_metrics_sum: Any
     episodes: Array
     episode_task_return: Array
     episode_return: Array
@@ -229,7 +245,7 @@ def make_iteration(env: SchedulerEnv, policy: SchedulerPolicy, config: PPOConfig
             T=jnp.mean(tr.T.astype(jnp.float32)),
             sigma_max=jnp.mean(tr.sigma_max),
             num_clipped=jnp.sum(tr.num_clipped),
-            collisions=jnp.sum(tr.collision),
+            task_metrics_sum=jax.tree_util.tree_map(jnp.sum, tr.metrics),
             episodes=episodes,
             episode_task_return=jnp.where(episodes > 0, jnp.sum(tr.finished_task_return) / safe, jnp.nan),
             episode_return=jnp.where(episodes > 0, jnp.sum(tr.finished_return) / safe, jnp.nan),

@@ -1,6 +1,7 @@
 """Drive the vehicle with an adaptive scheduler on the per-step path, recording its choices.
 
-Shared by ``table2`` (the ALP-MBD row) and the generalization study: per step it records
+Shared by ``table2`` (the ALP-MBD row) and the generalization study. The loop is
+:func:`alpmbd.experiments.common.drive`; per step it records
 the pose, the task reward, the chosen ``T`` and ``sigma_max`` (and AVP's betas), how many
 action components were clipped, the distance to the nearest obstacle, the curvature of
 the reference piece the vehicle is on, and the latency of the whole step (policy forward
@@ -9,12 +10,11 @@ pass + solve, after compile).
 
 from __future__ import annotations
 
-import time
-
 import jax
 import numpy as np
 
 from alpmbd.adaptive.controller import AdaptiveController
+from alpmbd.experiments import common, vehicle_tracking
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
 
@@ -33,57 +33,20 @@ def obstacle_distance(task: vehicle.VehicleTask, pose: np.ndarray) -> float:
 
 def drive_adaptive(task: vehicle.VehicleTask, controller: AdaptiveController, key: jax.Array, progress=None) -> dict:
     """One episode; returns per-step arrays (``poses`` has one more row than the steps)."""
-    step = jax.jit(task.step)
-    pieces = task.track.pieces()
-    kappa = np.asarray(pieces.kappa)
-    state = task.reset()
-    plan = controller.initial_plan()
-    rec: dict[str, list] = {
-        k: []
-        for k in (
-            "rewards",
-            "d_lat",
-            "collisions",
-            "latency_ms",
-            "T",
-            "sigma_max",
-            "params",
-            "num_clipped",
-            "obstacle_distance",
-            "curvature",
-        )
-    }
-    poses = [np.asarray(state.pose)]
-    for t in range(task.max_steps):
-        pose = np.asarray(state.pose)
-        rec["obstacle_distance"].append(obstacle_distance(task, pose))
-        rec["curvature"].append(float(kappa[int(state.piece)]))
-        step_key = jax.random.fold_in(key, t)  # made before the clock starts, as a real-time loop would
-        start = time.perf_counter()
-        u, plan, info = controller(step_key, state, plan)
-        jax.block_until_ready(u)
-        rec["latency_ms"].append((time.perf_counter() - start) * 1e3)
-        state, metrics = step(state, u)
-        poses.append(np.asarray(state.pose))
-        rec["rewards"].append(float(metrics.reward))
-        rec["d_lat"].append(float(metrics.d_lat))
-        rec["collisions"].append(bool(metrics.collision))
-        rec["T"].append(int(info.T))
-        rec["sigma_max"].append(float(info.sigma_max))
-        rec["params"].append(np.asarray(info.params).tolist())
-        rec["num_clipped"].append(int(info.num_clipped))
-        if progress is not None:
-            progress.update(1)
-        if bool(state.done):
-            break
-    out = {k: np.asarray(v) for k, v in rec.items()}
-    out.update(
-        poses=np.asarray(poses),
-        reached_goal=bool(state.reached_goal),
-        nonfinite=bool(state.nonfinite),
-        steps=int(state.t),
-    )
-    return out
+    kappa = np.asarray(task.track.pieces().kappa)
+
+    def record(before, after, metrics, info) -> dict:
+        return vehicle_tracking.vehicle_record(before, after, metrics, info) | {
+            "T": int(info.T),
+            "sigma_max": float(info.sigma_max),
+            "params": np.asarray(info.params).tolist(),
+            "num_clipped": int(info.num_clipped),
+            "obstacle_distance": obstacle_distance(task, np.asarray(before.pose)),
+            "curvature": float(kappa[int(before.piece)]),
+        }
+
+    arrays, final = common.drive(task, controller, key, task.max_steps, record, progress=progress)
+    return vehicle_tracking.finish_episode(task, arrays, final)
 
 
 def correlation(a: np.ndarray, b: np.ndarray) -> float | None:
@@ -98,24 +61,17 @@ def correlation(a: np.ndarray, b: np.ndarray) -> float | None:
 
 def plot_choices(track: tracks_lib.Track, episode: dict, path, title: str) -> None:
     """Two panels: the driven trajectory coloured by the chosen ``T`` and by ``sigma_max``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from alpmbd.experiments.vehicle_tracking import _draw_track
-
+    plt = common.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     xy = episode["poses"][1:, :2]
     for ax, key, label, cmap in (
         (axes[0], "T", "T (noise levels)", "viridis"),
         (axes[1], "sigma_max", "sigma_max", "plasma"),
     ):
-        _draw_track(ax, track)
+        vehicle_tracking.draw_track(ax, track)
         sc = ax.scatter(xy[:, 0], xy[:, 1], c=episode[key], cmap=cmap, s=10, zorder=3)
         fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
         ax.set_title(f"{title}: coloured by {label}", fontsize=9)
         ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    common.save_figure(fig, path)

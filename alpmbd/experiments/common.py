@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import io as _stdlib_io
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from alpmbd import io
+from alpmbd.tasks.base import MPCTask
 
 
 def mean_std(values: Iterable[Any]) -> dict:
@@ -83,3 +84,63 @@ def add_run_args(parser, kind: str) -> None:
 def out_dir(args, kind: str) -> Path:
     """``--out`` as a path, or a new run folder for ``kind``."""
     return Path(args.out) if getattr(args, "out", None) else new_run_dir(kind)
+
+
+# -- closed-loop episodes ------------------------------------------------------------------
+def drive(
+    task: MPCTask,
+    control: Callable[[Any, Any, Any], tuple[Any, Any, Any]],
+    key: Any,
+    max_steps: int,
+    record: Callable[[Any, Any, Any, Any], dict[str, Any]],
+    state: Any = None,
+    plan: Any = None,
+    progress: Any = None,
+) -> tuple[dict[str, np.ndarray], Any]:
+    """One episode on the per-step (real-time) path, every control step timed after compile.
+
+    At step ``t`` the key ``fold_in(key, t)`` is made before the clock starts (as a
+    real-time loop would), ``u, plan, info = control(step_key, state, plan)`` is timed
+    until ``u`` is ready, then the task steps (``jit`` of ``task.step``) and
+    ``record(state_before, state_after, metrics, info)`` returns the step's values by
+    name. The episode ends when ``state.done`` or after ``max_steps`` steps.
+
+    Args:
+      task: an :class:`~alpmbd.tasks.base.MPCTask`.
+      control: one control step, e.g. an :class:`alpmbd.mpc.Controller` with its ``T``
+        and schedule bound, or an :class:`alpmbd.adaptive.AdaptiveController`; returns
+        the control ``(nu,)``, the next warm start ``(H, nu)`` and its step info.
+      key: the episode's ``jax.random`` key.
+      max_steps: step limit, >= 1.
+      record: the values to keep of each step (plain Python numbers or arrays).
+      state: the initial state (default ``task.reset()``).
+      plan: the initial warm start (default ``control.initial_plan()``).
+      progress: a ``tqdm`` bar advanced once per step, or None.
+
+    Returns:
+      ``(arrays, final_state)``: ``arrays[name]`` is ``np.asarray`` of the recorded
+      values over the steps, plus ``latency_ms`` ``(steps,)``, milliseconds per control step.
+    """
+    import time
+
+    import jax
+
+    step = jax.jit(task.step)
+    state = task.reset() if state is None else state
+    plan = control.initial_plan() if plan is None else plan
+    rows: dict[str, list] = {"latency_ms": []}
+    for t in range(max_steps):
+        step_key = jax.random.fold_in(key, t)  # made before the clock starts, as a real-time loop would
+        start = time.perf_counter()
+        u, plan, info = control(step_key, state, plan)
+        jax.block_until_ready(u)
+        rows["latency_ms"].append((time.perf_counter() - start) * 1e3)
+        before = state
+        state, metrics = step(state, u)
+        for name, value in record(before, state, metrics, info).items():
+            rows.setdefault(name, []).append(value)
+        if progress is not None:
+            progress.update(1)
+        if bool(state.done):
+            break
+    return {name: np.asarray(values) for name, values in rows.items()}, state

@@ -14,14 +14,16 @@ most likely actions on the per-step path and writes:
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
 
-from alpmbd import validation
-from alpmbd.experiments import adaptive_run, table2
+from alpmbd import io, validation
+from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.experiments import adaptive_run, common, table2
+from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import tracks as tracks_lib
 
 
@@ -37,7 +39,7 @@ class GeneralizationConfig:
       seed: base seed.
     """
 
-    policy: str = str(table2.SHIPPED_POLICY)
+    policy: str = str(SHIPPED_POLICY)
     track: str = "oval"
     seeds: int = 1
     near_m: float = 3.0
@@ -47,6 +49,9 @@ class GeneralizationConfig:
         validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_positive("near_m", self.near_m)
+
+
+Config = GeneralizationConfig
 
 
 def _split_means(values: np.ndarray, mask: np.ndarray) -> dict:
@@ -79,8 +84,9 @@ def analyse(episodes: list[dict], near_m: float) -> dict:
 def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     """Drive, analyse and write the files into ``out``."""
     t2 = table2.Table2Config(policy=config.policy, track=config.track, seeds=config.seeds, seed=config.seed)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
+    load_policy(config.policy)  # fail early on a bad policy folder, before anything is written
+    out = Path(out)
+    io.write_json(out / "config.json", dataclasses.asdict(config))
     row, episodes = table2.run_adaptive(t2, config.track, progress)
     payload = {
         "config": dataclasses.asdict(config),
@@ -99,7 +105,7 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
             for e in episodes
         ],
     }
-    (out / "generalization.json").write_text(json.dumps(payload, indent=2, allow_nan=False))
+    io.write_json(out / "generalization.json", payload)
     adaptive_run.plot_choices(
         tracks_lib.TRACKS[config.track],
         episodes[0],
@@ -109,8 +115,8 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     return payload
 
 
-def format_analysis(payload: dict) -> str:
-    """Human-readable summary of the claim's numbers."""
+def format_summary(payload: dict) -> str:
+    """Human-readable summary of the claim's numbers (what the command prints)."""
     a = payload["analysis"]
 
     def f(x):
@@ -136,3 +142,22 @@ def format_analysis(payload: dict) -> str:
             f"  mean T on curves vs straights: {split(a['T_on_curves_vs_straights'])}",
         ]
     )
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    config = GeneralizationConfig(policy=args.policy or str(SHIPPED_POLICY), track=args.track, seeds=args.seeds)
+    out = common.out_dir(args, "generalize")
+    payload = run(config, out, progress=not args.quiet)
+    print(format_summary(payload))
+    print(f"results: {out / 'generalization.json'}\nfigure:  {out / 'generalization.png'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
+    p = subparsers.add_parser("generalize", help="the S-trained ALP policy on an unseen track (oval)")
+    p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
+    p.add_argument("--track", default="oval", help="track [oval]")
+    p.add_argument("--seeds", type=int, default=1, help="episodes >= 1 [1]")
+    common.add_run_args(p, "generalize")
+    p.set_defaults(func=_cmd)

@@ -1,24 +1,27 @@
-"""Paper Fig. 1-D: VP-MBD vs LP-MBD on three 1-D objectives (DESIGN section 3 (a)-(c)).
+"""Paper Fig. 1-D: VP-MBD vs LP-MBD on three 1-D objectives (``alpmbd numerics``).
 
-Both methods use the paper's parameters for every example (``beta0 = 1e-4``,
-``beta1 = 1e-2``, ``sigma_max = 1.8``); only ``T`` changes (20, 2, 5). Each (example,
-method) pair is solved from ``x = 0`` for many seeds at once (``vmap`` over keys).
+The objectives are :data:`alpmbd.tasks.numeric.EXAMPLES`: (a) ``mbd`` at ``T = 20``,
+(b) ``gaussian`` at ``T = 2``, (c) ``mixture`` at ``T = 5``. Both methods use the paper's
+parameters for every example (``beta0 = 1e-4``, ``beta1 = 1e-2``, ``sigma_max = 1.8``,
+raw weighting); only ``T`` changes. Each (example, method) pair is solved from ``x = 0``
+for many seeds at once (``vmap`` over keys).
 
-Writes ``numerics_1d.json`` (one record per example and method), ``numerics_1d.png``
-and ``config.json`` into the output folder.
+:func:`run` writes ``numerics_1d.json`` (one record per example and method, the payload),
+``numerics_1d.png`` and ``config.json`` into the output folder.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import methods, sampler, validation
+from alpmbd import io, methods, sampler, validation
+from alpmbd.experiments import common
 from alpmbd.tasks import numeric
 
 ENVELOPE_OPTIMA = (-(0.5**0.25), 0.5**0.25)
@@ -51,7 +54,10 @@ class Numerics1DConfig:
         validation.check_int_at_least("num_samples", self.num_samples, 1)
 
 
+Config = Numerics1DConfig
+
 QUICK = Numerics1DConfig(seeds=20, num_samples=512)
+"""The ``--quick`` budget: 20 seeds, 512 samples."""
 
 
 def _optima(example: numeric.Example1D) -> list[float]:
@@ -75,8 +81,8 @@ def solve_seeds(example: numeric.Example1D, method: methods.Method, keys: jax.Ar
     return jax.jit(jax.vmap(one))(keys)
 
 
-def run(config: Numerics1DConfig) -> tuple[list[dict], dict]:
-    """Run every example with both methods; returns the JSON records and plot data."""
+def compute(config: Numerics1DConfig) -> tuple[list[dict], dict]:
+    """Solve every example with both methods; returns the JSON records and the plot data (nothing written)."""
     records, plot_data = [], {}
     for ex_index, (name, example) in enumerate(numeric.EXAMPLES.items()):
         optima = np.asarray(_optima(example))
@@ -118,13 +124,9 @@ def run(config: Numerics1DConfig) -> tuple[list[dict], dict]:
     return records, plot_data
 
 
-def plot(records: list[dict], plot_data: dict, path: Path) -> None:
-    """One row per example: the objective, then VP-MBD's and LP-MBD's iterates per level."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def plot(records: list[dict], plot_data: dict, path: str | Path) -> Path:
+    """One row per example: the objective, then VP-MBD's and LP-MBD's iterates per level; returns ``path``."""
+    plt = common.pyplot()
     names = list(numeric.EXAMPLES)
     fig, axes = plt.subplots(len(names), 3, figsize=(13, 3.2 * len(names)), squeeze=False)
     xs = np.linspace(*numeric.DOMAIN, 2001)
@@ -175,16 +177,20 @@ def plot(records: list[dict], plot_data: dict, path: Path) -> None:
             ax.set_xlim(*numeric.DOMAIN)
             ax.legend(loc="lower left", fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return common.save_figure(fig, path)
 
 
-def main(config: Numerics1DConfig, out: Path) -> list[dict]:
-    """Run the study and write ``numerics_1d.json``, ``numerics_1d.png``, ``config.json`` to ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
-    records, plot_data = run(config)
-    (out / "numerics_1d.json").write_text(json.dumps(records, indent=2))
+def run(config: Numerics1DConfig, out: str | Path, progress: bool = True) -> list[dict]:
+    """Run the study and write ``config.json``, ``numerics_1d.json``, ``numerics_1d.png`` to ``out``.
+
+    Returns the records written to ``numerics_1d.json`` (one per example and method, in
+    the order of :data:`~alpmbd.tasks.numeric.EXAMPLES`, VP-MBD first). ``progress`` is
+    unused (the study has no progress bar).
+    """
+    out = Path(out)
+    io.write_json(out / "config.json", dataclasses.asdict(config))
+    records, plot_data = compute(config)
+    io.write_json(out / "numerics_1d.json", records)
     plot(records, plot_data, out / "numerics_1d.png")
     return records
 
@@ -199,3 +205,48 @@ def claims(records: list[dict], tolerance: float = 0.05) -> dict[str, bool]:
         "(c) at T=5 LP finds the better mode, VP does not": err[("mixture", "lp")] < tolerance
         and err[("mixture", "vp")] > 10 * tolerance,
     }
+
+
+def format_summary(payload: list[dict]) -> str:
+    """One table row per example and method, then each claim of :func:`claims` (holds/FAILS)."""
+    lines = [
+        f"{'example':<10} {'method':<6} {'T':>3} {'max std':>8} {'optimum':>16} {'final x (mean+-std)':>22} "
+        f"{'|err| mean':>10} {'regret':>8}",
+    ]
+    for r in payload:
+        opt = "/".join(f"{x:+.3f}" for x in r["optimum_x"])
+        final = f"{r['final_x_mean']:+.3f} +- {r['final_x_std']:.3f}"
+        lines.append(
+            f"{r['example']:<10} {r['method'].upper() + '-MBD':<6} {r['T']:>3} {r['max_std']:>8.3f} {opt:>16} "
+            f"{final:>22} {r['abs_error_mean']:>10.4f} {r['regret_mean']:>8.4f}"
+        )
+    for claim, holds in claims(payload).items():
+        lines.append(f"  {'holds' if holds else 'FAILS'}: {claim}")
+    return "\n".join(lines)
+
+
+def config_from_args(quick: bool, seeds: int | None) -> Numerics1DConfig:
+    """The command's config: :data:`QUICK` or the full budget, ``seeds`` overriding its seed count (>= 1)."""
+    config = QUICK if quick else Numerics1DConfig()
+    if seeds is not None:
+        validation.check_int_at_least("--seeds", seeds, 1)
+        config = dataclasses.replace(config, seeds=seeds)
+    return config
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    config = config_from_args(args.quick, args.seeds)
+    out = common.out_dir(args, "numerics")
+    payload = run(config, out)
+    print(format_summary(payload))
+    print(f"results: {out / 'numerics_1d.json'}\nfigure:  {out / 'numerics_1d.png'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd numerics`` (``--quick``, ``--seeds``, ``--out``)."""
+    p = subparsers.add_parser("numerics", help="the paper's 1-D numerical study (Fig. 1-D)")
+    p.add_argument("--quick", action="store_true", help="20 seeds, 512 samples (default: 100 seeds, 1024)")
+    p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (>= 1)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")
+    p.set_defaults(func=_cmd)

@@ -1,4 +1,4 @@
-"""Paper Fig. 2-D: ALP-MBD vs AVP-MBD, schedules learned by REINFORCE (DESIGN section 3 (d)).
+"""Paper Fig. 2-D: ALP-MBD vs AVP-MBD, schedules learned by REINFORCE (``alpmbd numerics2d``).
 
 The problem is :mod:`alpmbd.tasks.numeric2d` (2-D Gaussian mixture, constraint
 ``3 x0 - x1 >= 2``, start ``(0, 0)``). For each method, REINFORCE
@@ -19,6 +19,8 @@ Writes into the output folder:
 * ``policy_alp.npz``/``policy_avp.npz`` -- the primary seed's learned distribution
   (``logits``, ``mean``, ``log_std``; no pickle);
 * ``config.json``       -- the :class:`Numerics2DConfig`.
+
+The figures are drawn by :mod:`alpmbd.experiments.numerics_2d_plots`.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import argparse
 import csv
 import dataclasses
 import functools
-import json
+import io as _stdlib_io
 import time
 from pathlib import Path
 
@@ -35,14 +37,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import sampler, schedules, validation
+from alpmbd import io, sampler, schedules, validation
 from alpmbd.adaptive import reinforce
-from alpmbd.adaptive.spaces import ALPSpace, AVPSpace, Space
+from alpmbd.adaptive.distributions import ScheduleDist
+from alpmbd.adaptive.spaces import SPACE_LABELS, Space, make_space
+from alpmbd.experiments import common
+from alpmbd.experiments.numerics_2d_plots import plot_clouds, plot_curve
 from alpmbd.tasks import numeric2d
 
 METHODS = ("avp", "alp")
-"""Row order of the figure: AVP-MBD on top, ALP-MBD below (as the paper)."""
-LABELS = {"alp": "ALP-MBD", "avp": "AVP-MBD"}
+"""The study's scheduler spaces (kinds of :data:`alpmbd.adaptive.spaces.SPACES`), in the
+order they are trained (their keys are derived from the position) and shown: AVP-MBD on
+top, ALP-MBD below (as the paper)."""
 
 PAPER = {
     "source": "paper Fig. 2-D caption (its own objective and budget, not this problem)",
@@ -92,8 +98,7 @@ class Numerics2DConfig:
     def space(self, kind: str) -> Space:
         """The action space of ``kind`` (``alp``/``avp``) with this config's ``T`` range."""
         validation.check_choice("method", kind, METHODS)
-        cls = ALPSpace if kind == "alp" else AVPSpace
-        return cls(T_min=self.T_min, T_max=self.T_max)
+        return make_space(kind, T_min=self.T_min, T_max=self.T_max)
 
     @property
     def history_rows(self) -> int:
@@ -107,7 +112,10 @@ class Numerics2DConfig:
         )
 
 
+Config = Numerics2DConfig
+
 QUICK = Numerics2DConfig(train_seeds=2, eval_seeds=50)
+"""The ``--quick`` budget: 2 training seeds, 50 evaluation solves."""
 
 
 def quality_fn(config: Numerics2DConfig) -> reinforce.QualityFn:
@@ -218,11 +226,13 @@ def _progress(desc: str, enabled: bool):
     return wrap
 
 
-def run(config: Numerics2DConfig, out_dir: str | Path, progress: bool = True) -> dict:
-    """Train, evaluate, and write every output file (module docstring) to ``out_dir``; returns the JSON payload."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
+def run(config: Numerics2DConfig, out: str | Path, progress: bool = True) -> dict:
+    """Train, evaluate, and write every output file (module docstring) to ``out``; returns the JSON payload.
+
+    ``progress`` shows a progress bar over the updates of each (method, training seed).
+    """
+    out = Path(out)
+    io.write_json(out / "config.json", dataclasses.asdict(config))
     qfn = quality_fn(config)
     opt = numeric2d.optimum()
     payload: dict = {
@@ -240,7 +250,7 @@ def run(config: Numerics2DConfig, out_dir: str | Path, progress: bool = True) ->
             key = jax.random.fold_in(jax.random.key(seed), 17 + m_index)
             start = time.perf_counter()
             res = reinforce.train(
-                space, config.reinforce, qfn, key, progress=_progress(f"{LABELS[kind]} seed {seed}", progress)
+                space, config.reinforce, qfn, key, progress=_progress(f"{SPACE_LABELS[kind]} seed {seed}", progress)
             )
             wall = time.perf_counter() - start
             T, schedule, learned = reinforce.mode_schedule(space, res.params)
@@ -262,17 +272,12 @@ def run(config: Numerics2DConfig, out_dir: str | Path, progress: bool = True) ->
                 curve_rows.append({"method": kind, "train_seed": seed, **row})
             if s == 0:
                 plot_data[kind] = data
-                np.savez(
-                    out / f"policy_{kind}.npz",
-                    logits=np.asarray(res.params.logits),
-                    mean=np.asarray(res.params.mean),
-                    log_std=np.asarray(res.params.log_std),
-                )
+                _write_policy(out / f"policy_{kind}.npz", res.params)
         T_p, sched_p = _paper_schedule(kind)
         paper_eval, _ = evaluate(config, T_p, sched_p, jax.random.fold_in(jax.random.key(config.seed), 2000 + m_index))
         primary = runs[0]
         payload["methods"][kind] = {
-            "label": LABELS[kind],
+            "label": SPACE_LABELS[kind],
             "space": {"kind": space.kind, **dataclasses.asdict(space)},
             "learned": primary["learned"],
             "paper_learned": {k: v for k, v in PAPER[kind].items()},
@@ -283,11 +288,32 @@ def run(config: Numerics2DConfig, out_dir: str | Path, progress: bool = True) ->
         }
     payload["optimum"] = list(opt)
     payload["claims"] = claims(payload)
-    (out / "numerics_2d.json").write_text(json.dumps(payload, indent=2, allow_nan=False))
-    _write_curve_csv(curve_rows, out / "learning_curve.csv")
+    io.write_json(out / "numerics_2d.json", payload)
+    write_curve_csv(curve_rows, out / "learning_curve.csv")
     plot_curve(curve_rows, out / "learning_curve.png")
     plot_clouds(payload, plot_data, out / "numerics_2d.png")
     return payload
+
+
+def _write_policy(path: Path, params: ScheduleDist) -> None:
+    """The learned distribution's ``logits``, ``mean``, ``log_std`` as an ``.npz`` (no pickle)."""
+    arrays = {name: np.asarray(getattr(params, name)) for name in ("logits", "mean", "log_std")}
+    io.atomic_write(path, lambda f: np.savez(f, **arrays))
+
+
+def write_curve_csv(rows: list[dict], path: str | Path) -> None:
+    """The learning curve as CSV: one row per (method, training seed, update), columns in first-seen order."""
+    fields: list[str] = []
+    for row in rows:
+        for k in row:
+            if k not in fields:
+                fields.append(k)
+    buffer = _stdlib_io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=fields)
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row.get(k, "") for k in fields})
+    io.write_text(path, buffer.getvalue())
 
 
 def _across(runs: list[dict]) -> dict:
@@ -342,125 +368,6 @@ def claims(payload: dict) -> dict[str, bool]:
     }
 
 
-def _write_curve_csv(rows: list[dict], path: Path) -> None:
-    fields: list[str] = []
-    for row in rows:
-        for k in row:
-            if k not in fields:
-                fields.append(k)
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=fields)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: row.get(k, "") for k in fields})
-
-
-def plot_curve(rows: list[dict], path: Path) -> None:
-    """Learning curves: batch reward, expected ``T``, and the continuous parameters' modes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 4, figsize=(17, 3.6))
-    colors = {"alp": "tab:orange", "avp": "tab:blue"}
-    for kind in METHODS:
-        seeds = sorted({r["train_seed"] for r in rows if r["method"] == kind})
-        for j, seed in enumerate(seeds):
-            rs = [r for r in rows if r["method"] == kind and r["train_seed"] == seed]
-            u = [r["update"] for r in rs]
-            kw = dict(color=colors[kind], lw=2.0 if j == 0 else 0.7, alpha=1.0 if j == 0 else 0.4)
-            label = LABELS[kind] if j == 0 else None
-            axes[0].plot(u[1:], [r["reward_mean"] for r in rs[1:]], label=label, **kw)
-            axes[1].plot(u, [r["T_expected"] for r in rs], label=label, **kw)
-            if kind == "alp":
-                axes[2].plot(u, [r["mode_sigma_max"] for r in rs], label=label, **kw)
-            else:
-                axes[3].plot(u, [r["mode_beta1"] for r in rs], label="beta1" if j == 0 else None, **kw)
-                kw0 = dict(kw, ls="--")
-                axes[3].plot(u, [r["mode_beta0"] for r in rs], label="beta0" if j == 0 else None, **kw0)
-    axes[0].set_title("batch mean of r - w_T T / T_max")
-    axes[1].set_title("E[T] under the policy")
-    axes[2].set_title("ALP-MBD: sigma_max (policy mean)")
-    axes[3].set_title("AVP-MBD: beta0, beta1 (policy mean)")
-    axes[3].set_yscale("log")
-    for ax in axes:
-        ax.set_xlabel("policy-gradient update")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def plot_clouds(payload: dict, plot_data: dict, path: Path) -> None:
-    """Sample clouds per level (top row AVP-MBD, bottom row ALP-MBD), objective as background."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    X0, X1, J = numeric2d.objective_grid(201)
-    opt = payload["optimum"]
-    cols = max(payload["methods"][k]["evaluation"]["T"] - 1 for k in METHODS) + 1
-    fig, axes = plt.subplots(2, cols, figsize=(3.3 * cols, 6.8), squeeze=False)
-    line_x = np.linspace(-1, 1, 2)
-    for row, kind in enumerate(METHODS):
-        rec = payload["methods"][kind]
-        data = plot_data[kind]
-        T = rec["evaluation"]["T"]
-        params = ", ".join(f"{k}={v:.3g}" for k, v in rec["learned"].items() if k != "T")
-        for col in range(cols):
-            ax = axes[row, col]
-            ax.contourf(X0, X1, J, levels=30, cmap="viridis_r")
-            ax.plot(line_x, 3 * line_x - 2, color="white", lw=1.5)
-            ax.set_xlim(-1.06, 1.06)
-            ax.set_ylim(-1.06, 1.06)
-            ax.set_aspect("equal")
-            ax.plot(*opt, marker="*", color="red", ms=10, mec="k", ls="none", zorder=4)
-            ax.plot(*numeric2d.START, marker="o", color="white", ms=5, mec="k", ls="none")
-            if col < T - 1:
-                pts = data["samples"][col]
-                color = "tab:orange" if kind == "alp" else "tab:cyan"
-                ax.scatter(pts[:, 0], pts[:, 1], s=7, color=color, alpha=0.7, clip_on=False, zorder=3)
-                ax.plot(*data["mean"][col], marker="x", color="k", ms=9, mew=2, ls="none", zorder=5)
-                ax.set_title(f"{LABELS[kind]}: level {int(data['level'][col])}, std {data['std'][col]:.2f}", fontsize=9)
-            elif col == cols - 1:
-                fin = data["final"]
-                ax.scatter(fin[:, 0], fin[:, 1], s=8, color="red", alpha=0.5, clip_on=False, zorder=3)
-                ev = rec["evaluation"]
-                ax.set_title(
-                    f"final means ({ev['eval_seeds']} seeds): success {ev['success_rate']:.0%}, "
-                    f"feasible {ev['feasible_rate']:.0%}",
-                    fontsize=8,
-                )
-            else:
-                ax.cla()
-                ax.axis("off")
-                ax.text(
-                    0.5,
-                    0.5,
-                    f"{LABELS[kind]}: T = {T}\n(no level here)",
-                    ha="center",
-                    va="center",
-                    fontsize=9,
-                    transform=ax.transAxes,
-                )
-                continue
-            if col == 0:
-                ax.set_ylabel(f"{LABELS[kind]}\nT={T}, {params}\nx1", fontsize=9)
-            if row == 1:
-                ax.set_xlabel("x0")
-    fig.suptitle(
-        "Sample clouds per level of one evaluated solve of each learned policy (x: weighted mean after the level, "
-        "*: constrained optimum, o: start, white line: 3 x0 - x1 = 2, feasible below-right; samples on the box "
-        "edge were clipped)",
-        fontsize=10,
-    )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def format_summary(payload: dict) -> str:
     """A short table: learned parameters (ours, the paper's) and final quality per method."""
     lines = [
@@ -491,7 +398,7 @@ def _cmd(args: argparse.Namespace) -> int:
     base = QUICK if args.quick else Numerics2DConfig()
     validation.check_int_at_least("--seed", args.seed, 0)
     config = dataclasses.replace(base, seed=args.seed)
-    out = Path(args.out) if args.out else Path("runs") / f"numerics2d-{time.strftime('%Y%m%d-%H%M%S')}"
+    out = common.out_dir(args, "numerics2d")
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
     print(f"results: {out / 'numerics_2d.json'}\nfigure:  {out / 'numerics_2d.png'}")
@@ -502,8 +409,7 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd numerics2d`` (``--out DIR``, ``--quick``, ``--seed``, ``--quiet``)."""
     p = subparsers.add_parser("numerics2d", help="the paper's 2-D REINFORCE study (Fig. 2-D): ALP-MBD vs AVP-MBD")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics2d-<time>]")
     p.add_argument("--quick", action="store_true", help="2 training seeds, 50 evaluation seeds (default: 10 and 200)")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    common.add_run_args(p, "numerics2d")
     p.set_defaults(func=_cmd)

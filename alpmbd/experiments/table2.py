@@ -13,17 +13,18 @@ Writes ``table2.md``, ``table2.json``, ``table2.png`` (ALP-MBD's trajectory colo
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from alpmbd import mpc, sampler, validation
+from alpmbd import io, methods, mpc, sampler, validation
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy
-from alpmbd.experiments import adaptive_run, vehicle_tracking
+from alpmbd.adaptive.spaces import SPACE_LABELS
+from alpmbd.experiments import adaptive_run, common, vehicle_tracking
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
@@ -77,11 +78,7 @@ class Table2Config:
         validation.check_int_at_least("T", self.T, 2)
 
 
-def _mean_std(values) -> dict:
-    vals = [float(v) for v in values if v is not None]
-    if not vals:
-        return {"mean": None, "std": None, "n": 0}
-    return {"mean": float(np.mean(vals)), "std": float(np.std(vals)), "n": len(vals)}
+Config = Table2Config
 
 
 def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tuple[dict, list[dict]]:
@@ -104,10 +101,10 @@ def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tup
     sig_all = np.concatenate([e["sigma_max"] for e in episodes])
     lat = np.concatenate([e["latency_ms"][1:] for e in episodes])
     row = {
-        "method": f"{policy.space.kind.upper()}-MBD",
-        "T": _mean_std(T_all),
-        "sigma_max": _mean_std(sig_all),
-        "episode_reward": _mean_std([r["episode_reward"] for r in per_seed]),
+        "method": SPACE_LABELS[policy.space.kind],
+        "T": common.mean_std(T_all),
+        "sigma_max": common.mean_std(sig_all),
+        "episode_reward": common.mean_std([r["episode_reward"] for r in per_seed]),
         "collisions": int(sum(r["collisions"] for r in per_seed)),
         "reached_goal": int(sum(r["reached_goal"] for r in per_seed)),
         "nonfinite_episodes": int(sum(r["nonfinite"] for r in per_seed)),
@@ -135,10 +132,10 @@ def _fixed_row(config: Table2Config, method: str, progress: bool) -> dict:
         temperature=config.temperature,
         seed=config.seed,
     )
-    payload, _ = vehicle_tracking.run(run_config, progress)
+    payload, _ = vehicle_tracking.compute(run_config, progress)
     s = payload["summary"]
     return {
-        "method": f"{method.upper()}-MBD",
+        "method": methods.get_spec(method).label,
         "T": {"mean": float(config.T), "std": 0.0, "n": config.seeds},
         "sigma_max": {"mean": config.sigma_max, "std": 0.0, "n": config.seeds} if method == "lp" else None,
         "episode_reward": s["episode_reward"],
@@ -204,8 +201,8 @@ def to_markdown(payload: dict) -> str:
 def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
     """Evaluate the three methods and write the table files into ``out``."""
     load_policy(config.policy)  # fail early on a bad policy folder, before any work
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
+    out = Path(out)
+    io.write_json(out / "config.json", dataclasses.asdict(config))
     rows = [_fixed_row(config, "vp", progress), _fixed_row(config, "lp", progress)]
     alp_row, episodes = run_adaptive(config, config.track, progress)
     rows.append(alp_row)
@@ -220,9 +217,34 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
         },
         "paper": PAPER_TABLE2,
     }
-    (out / "table2.json").write_text(json.dumps(payload, indent=2, allow_nan=False))
-    (out / "table2.md").write_text(to_markdown(payload))
+    io.write_json(out / "table2.json", payload)
+    io.write_text(out / "table2.md", to_markdown(payload))
     adaptive_run.plot_choices(
         tracks_lib.TRACKS[config.track], episodes[0], out / "table2.png", f"{adaptive} on '{config.track}', seed 0"
     )
     return payload
+
+
+def format_summary(payload: dict) -> str:
+    """The text the command prints: :func:`to_markdown` of the payload."""
+    return to_markdown(payload)
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    defaults = Table2Config()
+    config = Table2Config(policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track)
+    out = common.out_dir(args, "table2")
+    payload = run(config, out, progress=not args.quiet)
+    print(format_summary(payload))
+    print(f"results: {out / 'table2.json'}, {out / 'table2.md'}\nfigure:  {out / 'table2.png'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd table2`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
+    p = subparsers.add_parser("table2", help="the paper's Table II: VP-MBD, LP-MBD and ALP-MBD on the S track")
+    p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
+    p.add_argument("--track", default="s", help="track [s]")
+    p.add_argument("--seeds", type=int, default=5, help="episodes per method >= 1 [5]")
+    common.add_run_args(p, "table2")
+    p.set_defaults(func=_cmd)

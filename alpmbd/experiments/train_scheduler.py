@@ -14,9 +14,10 @@ a resumed run produces the same parameters, bit for bit, as an uninterrupted one
 
 from __future__ import annotations
 
+import argparse
 import csv
 import dataclasses
-import io
+import io as _stdlib_io
 import math
 import time
 from pathlib import Path
@@ -25,17 +26,19 @@ from typing import Any
 import jax
 import numpy as np
 
-from alpmbd import mpc, sampler, validation
+from alpmbd import io, mpc, sampler, validation
 from alpmbd.adaptive import checkpoint, policy_io, ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
-from alpmbd.adaptive.spaces import ALPSpace, AVPSpace
-from alpmbd.io import atomic_write
+from alpmbd.adaptive.spaces import SPACE_LABELS, Space, make_space, space_kinds
+from alpmbd.experiments import common
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
 
-SCHEDULERS = ("alp", "avp")
-CURVE_FIELDS = ("iteration", "env_steps", "wall_s") + ppo.IterationMetrics._fields
+METRIC_COLUMNS = tuple("collisions" if f == "task_metrics_sum" else f for f in ppo.IterationMetrics._fields)
+"""Curve columns of :class:`~alpmbd.adaptive.ppo.IterationMetrics`; the task's metrics enter as the
+vehicle's collision count (``task_metrics_sum.collision``)."""
+CURVE_FIELDS = ("iteration", "env_steps", "wall_s") + METRIC_COLUMNS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,14 +46,16 @@ class TrainConfig:
     """One scheduler-training run.
 
     Attributes:
-      scheduler: ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
+      scheduler: a registered scheduler space (:func:`alpmbd.adaptive.spaces.space_kinds`):
+        ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
       track: training track (``s``).
       w_T: compute-penalty weight of ``r - w_T T / T_max``, >= 0.
       T_min, T_max: range of ``T``.
       start_lateral: training starts shifted sideways by up to this many metres.
       start_heading: and rotated by up to this many radians.
       start_span: episodes start anywhere in the first ``start_span`` fraction of the track.
-      start_speed_min: at a speed between ``start_speed_min * v_ref`` and ``v_ref``.
+      start_speed_min: at a speed between ``start_speed_min * v_ref`` and ``v_ref``
+        (the four make the task's :class:`~alpmbd.tasks.vehicle.StartDistribution`).
       num_samples: ``N`` of every MPC solve.
       horizon: ``H`` of every MPC solve.
       temperature: the sampler's weighting temperature.
@@ -76,41 +81,41 @@ class TrainConfig:
     ppo: ppo.PPOConfig = ppo.PPOConfig()
 
     def __post_init__(self) -> None:
-        validation.check_choice("scheduler", self.scheduler, SCHEDULERS)
+        validation.check_choice("scheduler", self.scheduler, space_kinds())
         validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
         validation.check_int_at_least("num_samples", self.num_samples, 1)
         validation.check_int_at_least("checkpoint_every", self.checkpoint_every, 1)
         if not self.w_T >= 0:
             raise validation.InputError(f"w_T must be >= 0, got {self.w_T}.")
         self.space()  # range checks of T_min/T_max
-        self.policy_config()
+        self.start_distribution()
+        PolicyConfig(hidden=tuple(self.hidden), obs_scale=vehicle.OBSERVATION_SCALE)  # checks the widths
 
-    def space(self) -> ALPSpace | AVPSpace:
+    def space(self) -> Space:
         """The action space this run learns over."""
-        cls = ALPSpace if self.scheduler == "alp" else AVPSpace
-        return cls(T_min=self.T_min, T_max=self.T_max)
+        return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max)
+
+    def start_distribution(self) -> vehicle.StartDistribution:
+        """Where training episodes start."""
+        return vehicle.StartDistribution(
+            lateral=self.start_lateral, heading=self.start_heading, span=self.start_span, speed_min=self.start_speed_min
+        )
+
+    def task(self) -> vehicle.VehicleTask:
+        """The training task: the vehicle on :attr:`track`, starting from :meth:`start_distribution`."""
+        return vehicle.make_task(self.track, start_distribution=self.start_distribution())
 
     def policy_config(self) -> PolicyConfig:
-        """The networks' config."""
-        return PolicyConfig(hidden=tuple(self.hidden))
+        """The networks' config (the vehicle's observation scale and critic features)."""
+        return PolicyConfig.for_task(self.task(), hidden=tuple(self.hidden))
 
     def build(self) -> tuple[SchedulerEnv, SchedulerPolicy]:
         """The training environment and the policy."""
-        task = vehicle.make_task(self.track)
         mpc_config = mpc.MPCConfig(
             horizon=self.horizon,
             sampler=sampler.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature),
         )
-        env = SchedulerEnv(
-            task,
-            mpc_config,
-            self.space(),
-            self.w_T,
-            self.start_lateral,
-            self.start_heading,
-            self.start_span,
-            self.start_speed_min,
-        )
+        env = SchedulerEnv(self.task(), mpc_config, self.space(), self.w_T)
         return env, SchedulerPolicy(self.space(), self.policy_config())
 
     def to_dict(self) -> dict:
@@ -139,19 +144,19 @@ def with_total_steps(config: TrainConfig, steps: int) -> TrainConfig:
 
 def _curve_row(iteration: int, env_steps: int, wall_s: float, metrics: ppo.IterationMetrics) -> dict:
     row = {"iteration": iteration, "env_steps": env_steps, "wall_s": round(wall_s, 3)}
-    for name, value in metrics._asdict().items():
+    values = metrics._replace(task_metrics_sum=metrics.task_metrics_sum.collision)
+    for name, value in zip(METRIC_COLUMNS, values, strict=True):
         v = float(value)
         row[name] = None if not math.isfinite(v) else v
     return row
 
 
 def _write_curve(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
+    buf = _stdlib_io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=CURVE_FIELDS)
     writer.writeheader()
     writer.writerows(rows)
-    data = buf.getvalue().encode()
-    atomic_write(path, lambda f: f.write(data))
+    io.write_text(path, buf.getvalue())
 
 
 def read_curve(path: Path) -> list[dict]:
@@ -165,11 +170,7 @@ def read_curve(path: Path) -> list[dict]:
 
 def plot_curve(rows: list[dict], path: Path, title: str) -> None:
     """Learning curve: episode task/augmented return, mean T and sigma_max per iteration."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = common.pyplot()
     it = np.array([r["iteration"] for r in rows])
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.3))
     for key, label in (("episode_task_return", "task return"), ("episode_return", "augmented return")):
@@ -191,8 +192,7 @@ def plot_curve(rows: list[dict], path: Path, title: str) -> None:
         ax.set_xlabel("iteration")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    common.save_figure(fig, path)
 
 
 def _save(out: Path, config: TrainConfig, policy: SchedulerPolicy, state: ppo.TrainState, rows: list[dict]) -> None:
@@ -296,7 +296,7 @@ def train(
     bar.close()
     if done_since_save or not (out / "checkpoint.npz").exists():
         _save(out, config, policy, state, rows)
-    plot_curve(rows, out / "curve.png", f"{config.scheduler.upper()}-MBD PPO on track '{config.track}'")
+    plot_curve(rows, out / "curve.png", f"{SPACE_LABELS[config.scheduler]} PPO on track '{config.track}'")
     return state, rows
 
 
@@ -310,3 +310,89 @@ def summary(rows: list[dict], last: int = 5) -> dict[str, Any]:
     first, final = rows[:last], rows[-last:]
     keys = ("reward", "task_reward", "T", "sigma_max", "episode_task_return")
     return {"first": {k: mean(first, k) for k in keys}, "last": {k: mean(final, k) for k in keys}}
+
+
+Config = TrainConfig
+
+
+def run(
+    config: TrainConfig,
+    out: Path,
+    progress: bool = True,
+    *,
+    resume: bool = False,
+    stop_after: int | None = None,
+    extend_steps: int | None = None,
+) -> dict:
+    """Train (or, with ``resume``, continue) into ``out`` (:func:`train`); returns the run's summary.
+
+    Returns:
+      ``{"out", "iteration", "env_steps", "config", "summary"}``: the folder, the
+      iterations trained in all, their environment steps, the run's config and the
+      first/last-iterations :func:`summary` of its curve.
+    """
+    state, rows = train(
+        config, Path(out), resume=resume, progress=progress, stop_after=stop_after, extend_steps=extend_steps
+    )
+    if resume:
+        config = TrainConfig.from_dict(checkpoint.load_json(Path(out) / "config.json"))
+    iteration = int(state.iteration)
+    return {
+        "out": str(out),
+        "iteration": iteration,
+        "env_steps": iteration * config.ppo.steps_per_iteration,
+        "config": config.to_dict(),
+        "summary": summary(rows),
+    }
+
+
+def format_summary(payload: dict) -> str:
+    """What ``alpmbd train`` prints: iterations, the first and last iterations' means, the files."""
+    out = Path(payload["out"])
+
+    def fmt(d: dict) -> str:
+        return ", ".join(f"{k}={'n/a' if v is None else f'{v:.3f}'}" for k, v in d.items())
+
+    s = payload["summary"]
+    return (
+        f"trained {payload['iteration']} iterations into {out}\n  first 5 iterations: {fmt(s['first'])}\n"
+        f"  last 5 iterations:  {fmt(s['last'])}\npolicy: {out / 'policy.npz'} (+ policy.json)\n"
+        f"curve:  {out / 'curve.csv'}, {out / 'curve.png'}"
+    )
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    if args.resume:
+        payload = run(TrainConfig(), Path(args.resume), progress=not args.quiet, resume=True, extend_steps=args.steps)
+    else:
+        given = (("num_envs", args.envs), ("num_steps", args.rollout), ("seed", args.seed))
+        ppo_fields = {k: v for k, v in given if v is not None}
+        base = TrainConfig()
+        config = TrainConfig(
+            scheduler=args.scheduler,
+            track=args.track,
+            w_T=base.w_T if args.w_T is None else args.w_T,
+            ppo=dataclasses.replace(base.ppo, **ppo_fields),
+        )
+        if args.steps is not None:
+            config = with_total_steps(config, args.steps)
+        payload = run(config, common.out_dir(args, f"train-{args.scheduler}"), progress=not args.quiet)
+    print(format_summary(payload))
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd train`` (scheduler, track, steps, ``w_T``, PPO sizes, seed, ``--resume``, ``--out``)."""
+    p = subparsers.add_parser("train", help="train the ALP/AVP scheduler with PPO on the vehicle task")
+    p.add_argument("--scheduler", default="alp", help=f"{' or '.join(space_kinds())} [alp]")
+    p.add_argument("--track", default="s", help="training track [s]")
+    steps_help = "total environment steps (sets the iterations; with --resume, raises them)"
+    p.add_argument("--steps", type=int, default=None, help=steps_help)
+    p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")
+    p.add_argument("--envs", type=int, default=None, help="parallel environments >= 1 [8]")
+    p.add_argument("--rollout", type=int, default=None, help="steps per environment per iteration >= 1 [64]")
+    p.add_argument("--seed", type=int, default=None, help="seed [0]")
+    p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default=None, metavar="DIR", help="run folder [runs/train-<scheduler>-<time>]")
+    p.set_defaults(func=_cmd)

@@ -1,23 +1,25 @@
 """Vehicle trajectory tracking with a fixed-schedule method (paper Table II rows, Figs. ALP-MBD).
 
-Each seed drives one episode on the per-step (real-time) path, :class:`alpmbd.mpc.Controller`,
-timing every control step after compile. Writes ``vehicle.json`` (per-seed results and a
-summary), ``vehicle.png`` (track, obstacle, driven trajectories, start and goal),
+``alpmbd vehicle``: each seed drives one episode on the per-step (real-time) path,
+:class:`alpmbd.mpc.Controller`, timing every control step after compile
+(:func:`alpmbd.experiments.common.drive`). Writes ``vehicle.json`` (per-seed results and
+a summary), ``vehicle.png`` (track, obstacle, driven trajectories, start and goal),
 ``vehicle.gif`` (an animation of seed 0) and ``config.json`` into the output folder.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import json
-import time
+import tempfile
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import methods, mpc, validation
+from alpmbd import io, methods, mpc, schedules, validation
+from alpmbd.experiments import common
 from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
 
@@ -27,7 +29,8 @@ class VehicleRunConfig:
     """One fixed-schedule vehicle experiment.
 
     Attributes:
-      method: ``vp``, ``lp``, ``mppi`` or ``cem``.
+      method: a registered method (:func:`alpmbd.methods.method_names`: ``vp``, ``lp``,
+        ``mppi``, ``cem``).
       track: ``s``, ``oval`` or ``eight``.
       T: noise levels per solve (iterations = ``T - 1``), >= 2.
       sigma_max: LP-MBD's top std.
@@ -43,9 +46,9 @@ class VehicleRunConfig:
     method: str = "lp"
     track: str = "s"
     T: int = 17
-    sigma_max: float = 1.8
-    beta0: float = 1e-4
-    beta1: float = 1e-2
+    sigma_max: float = schedules.DEFAULT_SIGMA_MAX
+    beta0: float = schedules.DEFAULT_BETA0
+    beta1: float = schedules.DEFAULT_BETA1
     sigma: float = methods.DEFAULT_BASELINE_SIGMA
     seeds: int = 5
     num_samples: int = 100
@@ -54,55 +57,55 @@ class VehicleRunConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        validation.check_choice("method", self.method, methods.METHODS)
+        validation.check_choice("method", self.method, methods.method_names())
         validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
         validation.check_int_at_least("T", self.T, 2)
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("H (horizon)", self.horizon, 1)
 
     def make_method(self) -> methods.Method:
-        """The sampler method this config names."""
-        common = dict(num_samples=self.num_samples, temperature=self.temperature)
-        if self.method == "vp":
-            return methods.vp_mbd(self.beta0, self.beta1, **common)
-        if self.method == "lp":
-            return methods.lp_mbd(self.sigma_max, **common)
-        return methods.make_method(self.method, sigma=self.sigma, **common)
+        """The sampler method this config names, built through the method registry."""
+        spec = methods.get_spec(self.method)
+        params = spec.pick_params(dataclasses.asdict(self))
+        return spec.build(params, num_samples=self.num_samples, temperature=self.temperature)
+
+
+Config = VehicleRunConfig
+
+
+def vehicle_record(before: vehicle.VehicleState, after: vehicle.VehicleState, metrics, info) -> dict:
+    """What a vehicle episode keeps of each step: pose after it, reward, lateral error, collision."""
+    return {
+        "poses": np.asarray(after.pose),
+        "rewards": float(metrics.reward),
+        "d_lat": float(metrics.d_lat),
+        "collisions": bool(metrics.collision),
+    }
+
+
+def finish_episode(task: vehicle.VehicleTask, arrays: dict, final: vehicle.VehicleState) -> dict:
+    """The episode record: the per-step arrays, ``poses`` with the start pose first, and the outcome."""
+    start = np.asarray(task.reset().pose)[None]
+    return arrays | {
+        "poses": np.concatenate([start, arrays["poses"]]),
+        "reached_goal": bool(final.reached_goal),
+        "nonfinite": bool(final.nonfinite),
+        "steps": int(final.t),
+    }
 
 
 def drive(
     task: vehicle.VehicleTask, controller: mpc.Controller, method: methods.Method, T: int, key: jax.Array, progress=None
 ) -> dict:
-    """One episode on the per-step path; returns per-step arrays and timings."""
-    step = jax.jit(task.step)
-    state = task.reset()
-    plan = controller.initial_plan()
-    poses, rewards, d_lat, collisions, latencies = [np.asarray(state.pose)], [], [], [], []
-    for t in range(task.max_steps):
-        step_key = jax.random.fold_in(key, t)  # made before the clock starts, as a real-time loop would
-        start = time.perf_counter()
-        u, plan, _ = controller(step_key, state, plan, T, method.schedule)
-        jax.block_until_ready(u)
-        latencies.append((time.perf_counter() - start) * 1e3)
-        state, metrics = step(state, u)
-        poses.append(np.asarray(state.pose))
-        rewards.append(float(metrics.reward))
-        d_lat.append(float(metrics.d_lat))
-        collisions.append(bool(metrics.collision))
-        if progress is not None:
-            progress.update(1)
-        if bool(state.done):
-            break
-    return {
-        "poses": np.asarray(poses),
-        "rewards": np.asarray(rewards),
-        "d_lat": np.asarray(d_lat),
-        "collisions": np.asarray(collisions),
-        "latency_ms": np.asarray(latencies),
-        "reached_goal": bool(state.reached_goal),
-        "nonfinite": bool(state.nonfinite),
-        "steps": int(state.t),
-    }
+    """One episode of ``method`` at ``T`` on the per-step path; returns per-step arrays and timings."""
+
+    def control(k, state, plan):
+        return controller(k, state, plan, T, method.schedule)
+
+    arrays, final = common.drive(
+        task, control, key, task.max_steps, vehicle_record, plan=controller.initial_plan(), progress=progress
+    )
+    return finish_episode(task, arrays, final)
 
 
 def summarize(episode: dict) -> dict:
@@ -122,15 +125,8 @@ def summarize(episode: dict) -> dict:
     }
 
 
-def _mean_std(values: list) -> dict:
-    vals = [v for v in values if v is not None]
-    if not vals:
-        return {"mean": None, "std": None, "n": 0}
-    return {"mean": float(np.mean(vals)), "std": float(np.std(vals)), "n": len(vals)}
-
-
-def run(config: VehicleRunConfig, progress: bool = True) -> tuple[dict, list[dict]]:
-    """Run every seed; returns the JSON payload and the raw episodes."""
+def compute(config: VehicleRunConfig, progress: bool = True) -> tuple[dict, list[dict]]:
+    """Run every seed (writes nothing); returns the JSON payload and the raw episodes."""
     from tqdm import tqdm
 
     task = vehicle.make_task(config.track)
@@ -146,6 +142,7 @@ def run(config: VehicleRunConfig, progress: bool = True) -> tuple[dict, list[dic
         for i in range(config.seeds):
             episodes.append(drive(task, controller, method, config.T, jax.random.key(config.seed + i), bar))
     per_seed = [summarize(e) for e in episodes]
+    latencies = np.concatenate([e["latency_ms"][1:] for e in episodes])
     payload = {
         "method": config.method,
         "track": config.track,
@@ -155,21 +152,21 @@ def run(config: VehicleRunConfig, progress: bool = True) -> tuple[dict, list[dic
         "task": dataclasses.asdict(task.params) | {"track_length_m": task.track.length, "max_steps": task.max_steps},
         "per_seed": per_seed,
         "summary": {
-            "episode_reward": _mean_std([r["episode_reward"] for r in per_seed]),
-            "collisions": _mean_std([r["collisions"] for r in per_seed]),
-            "mean_lateral_error": _mean_std([r["mean_lateral_error"] for r in per_seed]),
-            "steps_to_goal": _mean_std([r["steps_to_goal"] for r in per_seed]),
+            "episode_reward": common.mean_std([r["episode_reward"] for r in per_seed]),
+            "collisions": common.mean_std([r["collisions"] for r in per_seed]),
+            "mean_lateral_error": common.mean_std([r["mean_lateral_error"] for r in per_seed]),
+            "steps_to_goal": common.mean_std([r["steps_to_goal"] for r in per_seed]),
             "reached_goal": sum(r["reached_goal"] for r in per_seed),
             "nonfinite_episodes": sum(r["nonfinite"] for r in per_seed),
-            "latency_median_ms": float(np.median(np.concatenate([e["latency_ms"][1:] for e in episodes]))),
-            "latency_p95_ms": float(np.percentile(np.concatenate([e["latency_ms"][1:] for e in episodes]), 95)),
+            "latency_median_ms": float(np.median(latencies)),
+            "latency_p95_ms": float(np.percentile(latencies, 95)),
         },
         "compiles": controller.trace_count,
     }
     return payload, episodes
 
 
-def _draw_track(ax, track: tracks_lib.Track) -> None:
+def draw_track(ax, track: tracks_lib.Track) -> None:
     from matplotlib.patches import Rectangle
     from matplotlib.transforms import Affine2D
 
@@ -189,14 +186,10 @@ def _draw_track(ax, track: tracks_lib.Track) -> None:
 
 def plot(payload: dict, episodes: list[dict], path: Path) -> None:
     """Track, obstacle, every seed's driven trajectory, start and goal points."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = common.pyplot()
     track = tracks_lib.TRACKS[payload["track"]]
     fig, ax = plt.subplots(figsize=(7, 6))
-    _draw_track(ax, track)
+    draw_track(ax, track)
     for i, e in enumerate(episodes):
         ax.plot(e["poses"][:, 0], e["poses"][:, 1], lw=1, alpha=0.8, label=f"seed {i}")
     s = payload["summary"]["episode_reward"]
@@ -204,16 +197,12 @@ def plot(payload: dict, episodes: list[dict], path: Path) -> None:
     ax.set_title(f"{payload['method'].upper()} on {payload['track']}: T={payload['T']}, reward {reward}")
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    common.save_figure(fig, path)
 
 
 def animate(payload: dict, episode: dict, path: Path, every: int = 3) -> None:
     """GIF of one episode: the vehicle's footprint moving along its trajectory."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = common.pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.patches import Rectangle
     from matplotlib.transforms import Affine2D
@@ -221,7 +210,7 @@ def animate(payload: dict, episode: dict, path: Path, every: int = 3) -> None:
     track = tracks_lib.TRACKS[payload["track"]]
     params = payload["task"]
     fig, ax = plt.subplots(figsize=(5, 4.5))
-    _draw_track(ax, track)
+    draw_track(ax, track)
     (trail,) = ax.plot([], [], "-", color="tab:blue", lw=1.2)
     body = Rectangle((-params["length"] / 2, -params["width"] / 2), params["length"], params["width"], color="tab:blue")
     ax.add_patch(body)
@@ -236,16 +225,20 @@ def animate(payload: dict, episode: dict, path: Path, every: int = 3) -> None:
         return trail, body
 
     anim = FuncAnimation(fig, update, frames=frames, blit=False)
-    anim.save(path, writer=PillowWriter(fps=15), dpi=60)
+    with tempfile.TemporaryDirectory() as tmp:  # Pillow writes to a path: render beside, then write atomically
+        scratch = Path(tmp) / "animation.gif"
+        anim.save(scratch, writer=PillowWriter(fps=15), dpi=60)
+        io.write_bytes(path, scratch.read_bytes())
     plt.close(fig)
 
 
-def main(config: VehicleRunConfig, out: Path, progress: bool = True) -> dict:
-    """Run, then write ``vehicle.json``, ``vehicle.png``, ``vehicle.gif`` and ``config.json``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2))
-    payload, episodes = run(config, progress)
-    (out / "vehicle.json").write_text(json.dumps(payload, indent=2, allow_nan=False))
+def run(config: VehicleRunConfig, out: Path, progress: bool = True) -> dict:
+    """Run every seed, then write ``vehicle.json``, ``vehicle.png``, ``vehicle.gif`` and ``config.json``."""
+    config.make_method()  # checks the schedule parameters before anything is written
+    out = Path(out)
+    io.write_json(out / "config.json", dataclasses.asdict(config))
+    payload, episodes = compute(config, progress)
+    io.write_json(out / "vehicle.json", payload)
     plot(payload, episodes, out / "vehicle.png")
     animate(payload, episodes[0], out / "vehicle.gif")
     return payload
@@ -275,3 +268,40 @@ def format_summary(payload: dict) -> str:
             f"p95 {s['latency_p95_ms']:.2f} ms"
         )
     return "\n".join(lines)
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    config = VehicleRunConfig(
+        method=args.method,
+        track=args.track,
+        T=args.T,
+        sigma_max=args.sigma_max,
+        beta0=args.beta0,
+        beta1=args.beta1,
+        sigma=args.sigma,
+        seeds=args.seeds,
+        num_samples=args.samples,
+        horizon=args.horizon,
+    )
+    out = common.out_dir(args, "vehicle")
+    payload = run(config, out, progress=not args.quiet)
+    print(format_summary(payload))
+    print(f"results: {out / 'vehicle.json'}\nfigure:  {out / 'vehicle.png'}\nanimation: {out / 'vehicle.gif'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd vehicle`` (method, track, schedule parameters, seeds, sizes, ``--quiet``, ``--out``)."""
+    p = subparsers.add_parser("vehicle", help="receding-horizon vehicle tracking with a fixed-schedule method")
+    p.add_argument("--method", default="lp", help="vp, lp, mppi or cem [lp]")
+    p.add_argument("--track", default="s", help="s, oval or eight [s]")
+    p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
+    p.add_argument("--sigma-max", type=float, default=schedules.DEFAULT_SIGMA_MAX, help="LP top std > 0 [1.8]")
+    p.add_argument("--beta0", type=float, default=schedules.DEFAULT_BETA0, help="VP first beta [1e-4]")
+    p.add_argument("--beta1", type=float, default=schedules.DEFAULT_BETA1, help="VP last beta [1e-2]")
+    p.add_argument("--sigma", type=float, default=0.3, help="MPPI/CEM constant std > 0 [0.3]")
+    p.add_argument("--seeds", type=int, default=5, help="episodes, >= 1 [5]")
+    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
+    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    common.add_run_args(p, "vehicle")
+    p.set_defaults(func=_cmd)

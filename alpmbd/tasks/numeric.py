@@ -1,4 +1,4 @@
-"""The paper's 1-D numerical studies (Fig. 1-D; DESIGN section 3 (a)-(c)).
+"""The paper's 1-D numerical studies (Fig. 1-D): three scalar objectives, (a) to (c).
 
 Each example is an objective ``J(x)`` to minimize over a scalar ``x`` in ``[-1, 1]``;
 the sampler maximizes the reward ``-J``. The decision variable is a ``(1, 1)``
@@ -7,9 +7,9 @@ the sampler maximizes the reward ``-J``. The decision variable is a ``(1, 1)``
 Parameters of (b) and (c) are chosen so that the paper's claims can be checked
 honestly: the start ``x = 0`` is far (in VP's proposal stds) from the optimum.
 
-* ``mbd``: ``J = (x^4 - 0.5)^2 + 0.04 sin(20 pi x)`` (the MBD paper's example), ``T = 20``.
-* ``gaussian``: ``J = -exp(-(x - 0.8)^2 / (2 * 0.1^2))``, optimum ``x = 0.8``, ``T = 2``.
-* ``mixture``: ``J = -[0.6 N(x; -0.3, 0.1) + 1.0 N(x; 0.7, 0.1)]`` (unnormalized
+* (a) ``mbd``: ``J = (x^4 - 0.5)^2 + 0.04 sin(20 pi x)`` (the MBD paper's example), ``T = 20``.
+* (b) ``gaussian``: ``J = -exp(-(x - 0.8)^2 / (2 * 0.1^2))``, optimum ``x = 0.8``, ``T = 2``.
+* (c) ``mixture``: ``J = -[0.6 N(x; -0.3, 0.1) + 1.0 N(x; 0.7, 0.1)]`` (unnormalized
   Gaussians), the better mode at ``x = 0.7`` and a worse one at ``x = -0.3``
   nearer the start, ``T = 5``.
 

@@ -1,4 +1,4 @@
-"""The paper's 2-D numerical study (Fig. 2-D; DESIGN section 3 (d)).
+"""The paper's 2-D numerical study (Fig. 2-D): a constrained 2-D Gaussian mixture.
 
 A 2-D Gaussian mixture to minimize over ``x = (x0, x1)`` in the box ``[-1, 1]^2``,
 subject to the linear constraint ``3 x0 - x1 >= 2`` (hard: infeasible samples get zero

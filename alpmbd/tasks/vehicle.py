@@ -1,4 +1,4 @@
-"""Kinematic-vehicle trajectory tracking with obstacles (paper Table II; DESIGN section 3).
+"""Kinematic-vehicle trajectory tracking with obstacles (paper Table II).
 
 State ``[x, y, th, v]`` (m, m, rad, m/s); controls ``(a, w)`` (m/s^2, rad/s) mapped from the
 sampler's normalized box ``[-1, 1]^2`` to the bounds below. Dynamics (explicit Euler)::
@@ -16,6 +16,9 @@ summed reward. A horizon is rolled out in closed form with cumulative sums (no s
 loop over the ``H`` steps), which keeps a whole MPC control step cheap.
 
 All numbers are fixed across methods (:class:`VehicleParams`); the docs list them.
+:class:`VehicleTask` is a :class:`~alpmbd.tasks.base.SchedulableTask`: besides the MPC
+interface it gives the scheduler's observation and its scale, random training starts
+along the track (:class:`StartDistribution`) and the critic's features.
 """
 
 from __future__ import annotations
@@ -74,6 +77,38 @@ class VehicleParams:
         validation.check_int_at_least("window", self.window, 1)
 
 
+@dataclasses.dataclass(frozen=True)
+class StartDistribution:
+    """Where training episodes start (:meth:`VehicleTask.random_start`).
+
+    A start is the reference pose at a uniformly random arc length (on a 0.25 m grid) in
+    ``[0, span * track length]``, shifted sideways by ``U(-lateral, lateral)`` metres,
+    rotated by ``U(-heading, heading)`` radians, at a speed ``U(speed_min, 1) * v_ref``.
+    The defaults are the track's start at ``v_ref``, exactly.
+
+    Attributes:
+      lateral: sideways jitter (m), >= 0.
+      heading: heading jitter (rad), >= 0.
+      span: fraction of the track starts are drawn from, in [0, 1) (0: the start only).
+      speed_min: slowest start speed as a fraction of ``v_ref``, in [0, 1].
+    """
+
+    lateral: float = 0.0
+    heading: float = 0.0
+    span: float = 0.0
+    speed_min: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.span < 1.0:
+            raise validation.InputError(f"start_span must lie in [0, 1), got {self.span}.")
+        if not 0.0 <= self.speed_min <= 1.0:
+            raise validation.InputError(f"start_speed_min must lie in [0, 1], got {self.speed_min}.")
+        if not (self.lateral >= 0 and self.heading >= 0):
+            raise validation.InputError(
+                f"start_lateral and start_heading must be >= 0, got {self.lateral}, {self.heading}."
+            )
+
+
 class VehicleState(NamedTuple):
     """Environment state (a pytree; batch it with ``vmap``).
 
@@ -94,6 +129,10 @@ class VehicleState(NamedTuple):
     done: Array
     reached_goal: Array
     nonfinite: Array
+
+
+OBSERVATION_SCALE = (1.0, 0.5, 1.0, 10.0, 10.0)
+"""Scales of the observation ``(d_lat [m], d_th [rad], d_vel [m/s], dx_obs [m], dy_obs [m])``."""
 
 
 class StepMetrics(NamedTuple):
@@ -134,12 +173,15 @@ class VehicleTask:
     Attributes:
       track: the reference path and its obstacles.
       params: the task constants.
+      start_distribution: where :meth:`random_start` puts training episodes.
     """
 
     track: tracks_lib.Track
     params: VehicleParams = VehicleParams()
+    start_distribution: StartDistribution = StartDistribution()
 
     control_dim = 2
+    observation_scale = OBSERVATION_SCALE
 
     @property
     def max_steps(self) -> int:
@@ -315,8 +357,37 @@ class VehicleTask:
         d_th = tracks_lib.wrap_angle(th - proj.th_ref)
         return jnp.stack([proj.d_lat, d_th, v - self.params.v_ref, dx, dy])
 
+    # -- scheduler training --------------------------------------------------------
+    def _start_table(self) -> Array:
+        """Reference poses ``[x, y, yaw, piece]`` every 0.25 m over the start span, ``(M, 4)``."""
+        span = self.start_distribution.span * self.track.length
+        grid = np.arange(0.0, span + 1e-9, 0.25) if span > 0 else np.zeros(1)
+        return jnp.asarray([self.track.pose_at(float(s)) for s in grid], jnp.float32)
 
-def make_task(track: str, params: VehicleParams | None = None) -> VehicleTask:
+    def random_start(self, key: Array) -> VehicleState:
+        """A training start drawn from :attr:`start_distribution`; ``key`` is raw ``(2,)`` uint32 key data."""
+        start = self.start_distribution
+        table = self._start_table()
+        k_s, k_l, k_h, k_v = jax.random.split(key, 4)
+        x, y, th, piece = table[jax.random.randint(k_s, (), 0, table.shape[0])]
+        lat = start.lateral * jax.random.uniform(k_l, (), minval=-1.0, maxval=1.0)
+        dth = start.heading * jax.random.uniform(k_h, (), minval=-1.0, maxval=1.0)
+        v = self.params.v_ref * jax.random.uniform(k_v, (), minval=start.speed_min, maxval=1.0)
+        pose = jnp.stack([x - lat * jnp.sin(th), y + lat * jnp.cos(th), th + dth, v]).astype(jnp.float32)
+        state = self.reset(pose)
+        proj = tracks_lib.project(self._pieces(), pose[:2], piece.astype(jnp.int32), self.params.window)
+        return state._replace(piece=proj.piece, progress=proj.s)
+
+    def critic_features(self, state: VehicleState) -> Array:
+        """Training-only critic inputs ``(2,)``: progress along the track and elapsed time, in [0, 1]."""
+        progress = state.progress / self.track.length
+        elapsed = state.t.astype(jnp.float32) / self.max_steps
+        return jnp.clip(jnp.stack([progress, elapsed]), 0.0, 1.5)
+
+
+def make_task(
+    track: str, params: VehicleParams | None = None, start_distribution: StartDistribution | None = None
+) -> VehicleTask:
     """The vehicle task on a named track (``s``, ``oval``, ``eight``)."""
     validation.check_choice("track", track, tuple(tracks_lib.TRACKS))
-    return VehicleTask(tracks_lib.TRACKS[track], params or VehicleParams())
+    return VehicleTask(tracks_lib.TRACKS[track], params or VehicleParams(), start_distribution or StartDistribution())

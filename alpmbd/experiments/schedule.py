@@ -1,0 +1,129 @@
+"""``alpmbd schedule``: a VP or LP schedule's proposal std at every level ``0 .. T-1``.
+
+No run folder: :func:`run` only computes, the command prints :func:`format_summary` (or
+the payload as one JSON line with ``--json``) to stdout, and ``--plot FILE`` also saves a
+figure of the stds (:func:`plot`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from alpmbd import schedules, validation
+from alpmbd.experiments import common
+
+KINDS = ("vp", "lp")
+"""Schedules the command shows."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ScheduleConfig:
+    """Which schedule to show.
+
+    Attributes:
+      kind: ``"vp"`` or ``"lp"``.
+      T: number of noise levels, clean level included, >= 2.
+      beta0, beta1: VP's first and last beta in (0, 1); None = the defaults
+        (``schedules.DEFAULT_BETA0``, ``DEFAULT_BETA1``); VP only.
+      sigma_max: LP's top std > 0; None = ``schedules.DEFAULT_SIGMA_MAX``; LP only.
+    """
+
+    kind: str
+    T: int
+    beta0: float | None = None
+    beta1: float | None = None
+    sigma_max: float | None = None
+
+    def __post_init__(self) -> None:
+        validation.check_choice("kind", self.kind, KINDS)
+        if self.kind == "vp" and self.sigma_max is not None:
+            raise validation.InputError("--sigma-max applies to the lp schedule, not vp.")
+        if self.kind == "lp" and (self.beta0 is not None or self.beta1 is not None):
+            raise validation.InputError("--beta0/--beta1 apply to the vp schedule, not lp.")
+        self.schedule()  # checks the parameters
+        validation.check_int_at_least("T", self.T, 2)
+
+    def schedule(self) -> schedules.Schedule:
+        """The schedule, defaults filled in (its parameters checked)."""
+        if self.kind == "vp":
+            return schedules.make_schedule(
+                "vp",
+                beta0=schedules.DEFAULT_BETA0 if self.beta0 is None else self.beta0,
+                beta1=schedules.DEFAULT_BETA1 if self.beta1 is None else self.beta1,
+            )
+        sigma_max = schedules.DEFAULT_SIGMA_MAX if self.sigma_max is None else self.sigma_max
+        return schedules.make_schedule("lp", sigma_max=sigma_max)
+
+
+Config = ScheduleConfig
+
+
+def run(config: ScheduleConfig, out: str | Path | None = None, progress: bool = True) -> dict:
+    """The payload ``{"kind", "T", "std": [level 0 .. T-1], then beta0, beta1 (VP) or sigma_max (LP)}``.
+
+    ``std`` has length ``T``; level 0 (the clean level) is 0 and never sampled. With
+    ``out``, :func:`plot` writes the stds there (a figure file, e.g. ``.png``);
+    ``progress`` is unused (the computation is instant).
+    """
+    schedule = config.schedule()
+    std = schedule.stds(config.T)
+    payload: dict = {"kind": config.kind, "T": config.T, "std": [float(s) for s in std]}
+    if config.kind == "vp":
+        payload.update(beta0=float(schedule.beta0), beta1=float(schedule.beta1))
+    else:
+        payload.update(sigma_max=float(schedule.sigma_max))
+    if out is not None:
+        plot(payload, out)
+    return payload
+
+
+def format_summary(payload: dict) -> str:
+    """A header with the parameters, then one line per level with its std."""
+    params = ", ".join(f"{k}={v:g}" for k, v in payload.items() if k not in ("kind", "T", "std"))
+    lines = [f"{payload['kind'].upper()} schedule, T={payload['T']} ({params}): proposal std per level"]
+    for level, s in enumerate(payload["std"]):
+        note = "  (clean level, never sampled)" if level == 0 else ""
+        lines.append(f"  level {level:4d}: {s:.6g}{note}")
+    return "\n".join(lines)
+
+
+def plot(payload: dict, path: str | Path) -> Path:
+    """Save the std per level as a figure at ``path``; returns ``path``."""
+    plt = common.pyplot()
+    std = np.asarray(payload["std"])
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot(range(len(std)), std, "o-")
+    ax.set_xlabel("level i")
+    ax.set_ylabel("proposal std sigma_i")
+    ax.set_title(f"{payload['kind'].upper()} schedule, T = {payload['T']}")
+    fig.tight_layout()
+    return common.save_figure(fig, path)
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    config = ScheduleConfig(args.kind, args.T, beta0=args.beta0, beta1=args.beta1, sigma_max=args.sigma_max)
+    payload = run(config)
+    print(json.dumps(payload) if args.json else format_summary(payload))
+    if args.plot:
+        plot(payload, args.plot)
+        if not args.json:
+            print(f"plot: {args.plot}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd schedule {vp,lp} --T N [--beta0 --beta1 | --sigma-max] [--json] [--plot FILE]``."""
+    p = subparsers.add_parser("schedule", help="print a schedule's proposal std per level (0 .. T-1)")
+    p.add_argument("kind", choices=list(KINDS))
+    p.add_argument("--T", type=int, required=True, help="number of noise levels, clean level included (>= 2)")
+    p.add_argument("--beta0", type=float, default=None, help=f"VP first beta in (0, 1) [{schedules.DEFAULT_BETA0}]")
+    p.add_argument("--beta1", type=float, default=None, help=f"VP last beta in (0, 1) [{schedules.DEFAULT_BETA1}]")
+    p.add_argument("--sigma-max", type=float, default=None, help=f"LP max std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
+    p.add_argument("--json", action="store_true", help='print {"kind", "T", "std": [level 0 .. T-1]}')
+    p.add_argument("--plot", default=None, metavar="FILE", help="also save a PNG plot of the stds")
+    p.set_defaults(func=_cmd)

@@ -1,0 +1,164 @@
+"""Paper Table I: open-loop Brax trajectory optimization with the registered sampler methods.
+
+Every ``(task, method, seed)`` *cell* optimizes ``H`` actions from the seed's reset state
+with the same budget ``(N, T, H)`` for every method, and is written to its own JSON file
+(atomically: temporary file, then rename). A sweep skips the cells already on disk, so an
+interrupted sweep resumes where it stopped and cells can run in separate processes
+(``--tasks``/``--methods``/``--seeds`` into one ``--out``); a corrupt or stale cell file is
+run again. The table is then assembled from the cell files:
+
+* ``table1.md`` / ``table1.json``: mean +- std (over seeds) of the per-step reward of the
+  final action sequence, best method per row in bold, solve and compile seconds per cell,
+  and the paper's own Table I in a separate block;
+* ``render/<task>-<method>.html``: Brax's HTML viewer of the final trajectory (first seed);
+* ``convergence.png``: best and mean sample reward per level, every method, first seed;
+* ``config.json``: the budget, methods' parameters, tasks' backends and temperatures.
+
+Layout of the output folder: ``cells/<task>/<method>-seed<k>.json``.
+
+The rows are the tasks of :data:`alpmbd.tasks.brax_tasks.TASK_SPECS` (the paper's order),
+the columns the methods of :data:`alpmbd.methods.METHOD_SPECS` (registry order: CEM, MPPI,
+VP-MBD, LP-MBD, then any method registered later). The modules, one job each:
+
+* :mod:`~alpmbd.experiments.table1.config`: budgets, :class:`Table1Config`, a column's method;
+* :mod:`~alpmbd.experiments.table1.paper`: the paper's own numbers, labelled as the paper's;
+* :mod:`~alpmbd.experiments.table1.cells`: cell paths, keys, reading and writing cell files;
+* :mod:`~alpmbd.experiments.table1.runner`: the compiled :class:`Runner` that solves a cell;
+* :mod:`~alpmbd.experiments.table1.report`: the table, ``table1.md`` and the terminal summary;
+* :mod:`~alpmbd.experiments.table1.figures`: the convergence plot and the renders;
+* :mod:`~alpmbd.experiments.table1.sweep`: :func:`run`, the sweep itself.
+
+Importing this package does not import Brax (the CLI lists every subcommand at start-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from alpmbd import methods as methods_lib
+from alpmbd import validation
+from alpmbd.devices import host_device_flags, prepare_devices
+from alpmbd.experiments import common
+from alpmbd.experiments.table1.cells import cell_key, cell_path, read_cell, write_cell
+from alpmbd.experiments.table1.config import (
+    BUDGETS,
+    PAPER,
+    PARAM_OVERRIDES,
+    QUICK,
+    SCALES,
+    Budget,
+    Table1Config,
+    make_method,
+)
+from alpmbd.experiments.table1.figures import plot_convergence, render_cells
+from alpmbd.experiments.table1.paper import PAPER_SOURCE, PAPER_TABLE
+from alpmbd.experiments.table1.report import _fmt as _fmt  # the cell format, for the tests
+from alpmbd.experiments.table1.report import assemble, format_markdown, format_summary
+from alpmbd.experiments.table1.runner import Runner
+from alpmbd.experiments.table1.sweep import run
+from alpmbd.tasks import brax_tasks
+
+Config = Table1Config
+"""The experiment contract's name for :class:`Table1Config`."""
+
+__all__ = [
+    "BUDGETS",
+    "PAPER",
+    "PAPER_SOURCE",
+    "PAPER_TABLE",
+    "PARAM_OVERRIDES",
+    "QUICK",
+    "SCALES",
+    "Budget",
+    "Config",
+    "Runner",
+    "Table1Config",
+    "add_subcommand",
+    "assemble",
+    "cell_key",
+    "cell_path",
+    "format_markdown",
+    "format_summary",
+    "host_device_flags",
+    "make_method",
+    "plot_convergence",
+    "prepare_devices",
+    "read_cell",
+    "render_cells",
+    "run",
+    "write_cell",
+]
+
+
+def _split(value: str | None, name: str) -> tuple[str, ...] | None:
+    if value is None:
+        return None
+    items = tuple(v.strip() for v in value.split(",") if v.strip())
+    if not items:
+        raise validation.InputError(f"--{name} must name at least one item, got {value!r}.")
+    return items
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    if args.devices is not None:
+        validation.check_int_at_least("--devices", args.devices, 1)
+    defaults = Table1Config()
+    config = Table1Config(
+        scale=args.scale,
+        tasks=_split(args.tasks, "tasks") or defaults.tasks,
+        methods=_split(args.methods, "methods") or defaults.methods,
+        seeds=args.seeds,
+        devices=args.devices,
+        backend=args.backend,
+        temperature=args.temperature,
+        num_samples=args.samples,
+        T=args.T,
+        horizon=args.horizon,
+        render=not args.no_render,
+    )
+    prepare_devices(args.devices)  # after the checks, so bad input leaves XLA_FLAGS alone
+    out = common.out_dir(args, "table1")
+    payload = run(config, out, progress=not args.quiet)
+    print(format_summary(payload))
+    print(f"table:   {out / 'table1.md'}\nresults: {out / 'table1.json'}\ncells:   {out / 'cells'}")
+    if "convergence" in payload["files"]:
+        print(f"figure:  {payload['files']['convergence']}\nrenders: {out / 'render'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd table1`` (see the module docstring; ``--help`` lists the options).
+
+    The task and method lists in the help come from the registries, as of this call.
+    """
+    b = {name: BUDGETS[name] for name in SCALES}
+    scales = " or ".join(f"{name} (N={v.num_samples}, T={v.T}, H={v.horizon})" for name, v in b.items())
+    temperatures = ", ".join(f"{s.name} {s.temperature}" for s in map(brax_tasks.get_task_spec, brax_tasks.TASKS))
+    p = subparsers.add_parser("table1", help="the paper's Table I: open-loop Brax trajectory optimization")
+    p.add_argument("--scale", default="quick", help=f"{scales} [quick]")
+    p.add_argument("--tasks", default=None, help=f"comma-separated: {','.join(brax_tasks.TASKS)} [all]")
+    p.add_argument("--methods", default=None, help=f"comma-separated: {','.join(methods_lib.method_names())} [all]")
+    p.add_argument("--seeds", type=int, default=5, help="seeds 0..K-1 per task and method, >= 1 [5]")
+    p.add_argument(
+        "--devices",
+        type=int,
+        default=None,
+        help="devices to shard samples over; on a CPU, host devices (one per core by default) [all]",
+    )
+    p.add_argument(
+        "--backend",
+        default=None,
+        help=f"Brax backend for every task: {', '.join(brax_tasks.BACKENDS)} [each task's default]",
+    )
+    p.add_argument(
+        "--temperature",
+        type=float,
+        default=None,
+        help=f"weighting temperature for every task [each task's own: {temperatures}]",
+    )
+    p.add_argument("--samples", type=int, default=None, help="override N, samples per level")
+    p.add_argument("--T", type=int, default=None, help="override T, noise levels (T-1 iterations), >= 2")
+    p.add_argument("--horizon", type=int, default=None, help="override H, actions per sequence")
+    p.add_argument("--no-render", action="store_true", help="skip the HTML renders and the convergence plot")
+    common.add_run_args(p, "table1")
+    p.set_defaults(func=_cmd)

@@ -1,0 +1,157 @@
+"""Table I's settings: the budgets (``quick``, ``paper``), the sweep's configuration, the method of a column.
+
+The columns are the methods of :data:`alpmbd.methods.METHOD_SPECS` (its order is the
+table's), the rows the tasks of :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`. A method's
+parameters are its registered defaults, except where :class:`Table1Config` overrides a
+parameter of that name (``sigma_max``, ``beta0``, ``beta1``, ``sigma``, ``elite_fraction``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from alpmbd import methods as methods_lib
+from alpmbd import validation
+from alpmbd.tasks import brax_tasks
+
+SCALES = ("quick", "paper")
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """Samples per level ``N``, noise levels ``T`` (``T - 1`` iterations) and horizon ``H``."""
+
+    num_samples: int
+    T: int
+    horizon: int
+
+    def __post_init__(self) -> None:
+        validation.check_int_at_least("samples (N)", self.num_samples, 1)
+        validation.check_int_at_least("T", self.T, 2)
+        validation.check_int_at_least("horizon (H)", self.horizon, 1)
+
+    @property
+    def env_steps(self) -> int:
+        """Environment steps of one solve: ``N H (T - 1)`` samples plus the final sequence's ``H``."""
+        return self.num_samples * self.horizon * (self.T - 1) + self.horizon
+
+
+PAPER = Budget(num_samples=2048, T=100, horizon=50)
+QUICK = Budget(num_samples=192, T=12, horizon=50)
+"""Quick scale: the whole 6 x 4 x 5 table within 2 hours on a 2-core CPU (``docs/brax.md``)."""
+BUDGETS = {"quick": QUICK, "paper": PAPER}
+
+PARAM_OVERRIDES = ("sigma_max", "beta0", "beta1", "sigma", "elite_fraction")
+"""Fields of :class:`Table1Config` that override the registered parameter of the same name."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Table1Config:
+    """One Table I sweep.
+
+    Attributes:
+      scale: ``quick`` or ``paper`` (the budget, unless overridden below).
+      tasks: tasks to run (rows), from :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`
+        (default: all, in the paper's row order).
+      methods: methods to run (columns), from :data:`alpmbd.methods.METHOD_SPECS`
+        (default: every method registered when the config is made).
+      seeds: seeds ``0 .. seeds-1`` per (task, method), >= 1.
+      devices: devices the sample axis is sharded over (None: all that JAX sees).
+      backend: Brax backend for every task (None: each task's default).
+      temperature: weighting temperature for every task (None: each task's own,
+        :attr:`alpmbd.tasks.brax_tasks.BraxTaskSpec.temperature`).
+      num_samples, T, horizon: overrides of the scale's budget (None: keep).
+      sigma_max: LP-MBD's top std (None: the registered default, 1.8).
+      beta0, beta1: VP-MBD's schedule (None: the registered defaults, 1e-4 and 1e-2).
+      sigma: MPPI's constant std and CEM's initial std (None: the registered default, 0.3).
+      elite_fraction: CEM's elite fraction (None: the registered default, 0.1).
+        Each of these five overrides the parameter of that name of every selected method
+        that has one (:meth:`method_params`).
+      fast_compile: on a CPU, compile with XLA's ``xla_cpu_use_fusion_emitters=False``
+        (about a third less compile time at the same speed; ``docs/brax.md``).
+      render: write the HTML renders and the convergence plot.
+    """
+
+    scale: str = "quick"
+    tasks: tuple[str, ...] = brax_tasks.TABLE_TASKS
+    methods: tuple[str, ...] = dataclasses.field(default_factory=methods_lib.method_names)
+    seeds: int = 5
+    devices: int | None = None
+    backend: str | None = None
+    temperature: float | None = None
+    num_samples: int | None = None
+    T: int | None = None
+    horizon: int | None = None
+    sigma_max: float | None = None
+    beta0: float | None = None
+    beta1: float | None = None
+    sigma: float | None = None
+    elite_fraction: float | None = None
+    fast_compile: bool = True
+    render: bool = True
+
+    def __post_init__(self) -> None:
+        validation.check_choice("scale", self.scale, SCALES)
+        if not self.tasks:
+            raise validation.InputError("tasks must name at least one task.")
+        for task in self.tasks:
+            validation.check_choice("task", task, brax_tasks.TASKS)
+        if not self.methods:
+            raise validation.InputError("methods must name at least one method.")
+        for method in self.methods:
+            validation.check_choice("method", method, methods_lib.method_names())
+        if len(set(self.tasks)) != len(self.tasks) or len(set(self.methods)) != len(self.methods):
+            raise validation.InputError("tasks and methods must not repeat a name.")
+        validation.check_int_at_least("seeds", self.seeds, 1)
+        if self.devices is not None:
+            validation.check_int_at_least("devices", self.devices, 1)
+        if self.backend is not None:
+            validation.check_choice("backend", self.backend, brax_tasks.BACKENDS)
+        if self.temperature is not None:
+            validation.check_positive("temperature", self.temperature)
+        self.budget  # noqa: B018  (checks N, T, H)
+        checks = {
+            "sigma_max": validation.check_positive,
+            "beta0": lambda name, v: validation.check_open_interval(name, v, 0.0, 1.0),
+            "beta1": lambda name, v: validation.check_open_interval(name, v, 0.0, 1.0),
+            "sigma": validation.check_positive,
+            "elite_fraction": lambda name, v: validation.check_half_open_interval(name, v, 0.0, 1.0),
+        }
+        for name, value in self.param_overrides().items():
+            checks[name](name, value)
+
+    @property
+    def budget(self) -> Budget:
+        """The scale's budget with the overrides applied."""
+        base = BUDGETS[self.scale]
+        return Budget(
+            num_samples=base.num_samples if self.num_samples is None else self.num_samples,
+            T=base.T if self.T is None else self.T,
+            horizon=base.horizon if self.horizon is None else self.horizon,
+        )
+
+    def temperature_of(self, task) -> float:
+        """The temperature used on ``task`` (a :class:`~alpmbd.tasks.brax_tasks.BraxTask`)."""
+        return task.temperature if self.temperature is None else float(self.temperature)
+
+    def param_overrides(self) -> dict[str, float]:
+        """``{parameter: value}`` of the :data:`PARAM_OVERRIDES` fields that are set (not None)."""
+        return {name: getattr(self, name) for name in PARAM_OVERRIDES if getattr(self, name) is not None}
+
+    def method_params(self, method: str) -> dict[str, Any]:
+        """Schedule/weighting parameters of ``method`` (the same for every task).
+
+        The method's registered parameters (:attr:`alpmbd.methods.MethodSpec.params`, in
+        their order) with their defaults, overridden by this config's field of the same name.
+
+        Raises:
+          InputError: for a method that is not registered.
+        """
+        return methods_lib.get_spec(method).pick_params(self.param_overrides())
+
+
+def make_method(method: str, params: dict, budget: Budget, temperature: float) -> methods_lib.Method:
+    """The sampler method of one column: ``N`` samples, ``T - 1`` levels of history, the task's temperature."""
+    common = {"num_samples": budget.num_samples, "temperature": temperature, "history": budget.T - 1}
+    return methods_lib.get_spec(method).build(params, **common)

@@ -1,0 +1,85 @@
+"""The paper's own Table I, printed beside ours and always labelled as the paper's (never measured here).
+
+Source: *Adaptive Linear Path Model-Based Diffusion*, Table I: the per-step reward of
+open-loop trajectory optimization on six Brax tasks, ``N = 2048, T = 100, H = 50``,
+mean and std over 5 seeds, with the paper's bold.
+"""
+
+from __future__ import annotations
+
+PAPER_TITLE = "Adaptive Linear Path Model-Based Diffusion"
+PAPER_SOURCE = f"{PAPER_TITLE}, Table I (N=2048, T=100, H=50, 5 seeds)"
+"""Where :data:`PAPER_TABLE` comes from (recorded in ``table1.json``)."""
+
+PAPER_COLUMNS = (("cem", "CEM"), ("mppi", "MPPI"), ("vp", "VP-MBD"), ("lp", "LP-MBD"))
+"""The paper's columns: ``(method name, the paper's label)``, in the paper's order."""
+PAPER_ROWS = (("ant", "Ant"), ("hopper", "Hopper"), ("halfcheetah", "HalfCheetah"))
+PAPER_ROWS += (("walker2d", "Walker2D"), ("reacher", "Reacher"), ("pusher", "Pusher"))
+"""The paper's rows: ``(task name, the paper's label)``, in the paper's order."""
+
+PAPER_TABLE = {
+    "ant": {
+        "cem": (3.80, 0.43, True),
+        "mppi": (2.06, 0.44, False),
+        "vp": (3.67, 0.29, False),
+        "lp": (3.76, 0.15, False),
+    },
+    "hopper": {
+        "cem": (2.24, 0.05, False),
+        "mppi": (2.31, 0.05, False),
+        "vp": (2.74, 0.03, False),
+        "lp": (2.74, 0.01, True),
+    },
+    "halfcheetah": {
+        "cem": (1.65, 2.33, False),
+        "mppi": (2.10, 0.11, False),
+        "vp": (2.53, 0.31, False),
+        "lp": (2.73, 0.12, True),
+    },
+    "walker2d": {
+        "cem": (2.07, 0.02, False),
+        "mppi": (2.08, 0.04, False),
+        "vp": (2.31, 0.02, False),
+        "lp": (2.36, 0.02, True),
+    },
+    "reacher": {
+        "cem": (-0.28, 0.04, False),
+        "mppi": (-0.81, 0.06, False),
+        "vp": (-0.17, 0.04, True),
+        "lp": (-0.17, 0.04, True),
+    },
+    "pusher": {
+        "cem": (-0.95, 0.11, False),
+        "mppi": (-3.47, 0.26, False),
+        "vp": (-0.53, 0.11, True),
+        "lp": (-0.74, 0.10, False),
+    },
+}
+"""The paper's Table I: ``task -> method -> (mean, std, bold in the paper)`` of the per-step
+reward over 5 seeds, ``N = 2048, T = 100, H = 50`` (:data:`PAPER_SOURCE`)."""
+
+
+def paper_record() -> dict:
+    """The paper's table as JSON (``table1.json``'s ``paper`` entry): its source and ``{task: {method: stats}}``."""
+    rows = {t: {m: {"mean": v[0], "std": v[1], "bold": v[2]} for m, v in r.items()} for t, r in PAPER_TABLE.items()}
+    return {"source": PAPER_SOURCE, "rows": rows}
+
+
+def paper_markdown() -> list[str]:
+    """The lines of ``table1.md``'s block with the paper's table (heading, source, table; bold as in the paper)."""
+    lines = [
+        "## The paper's Table I (for reference; not measured here)",
+        "",
+        f"From the paper *{PAPER_TITLE}*, Table I: N = 2048, T = 100, H = 50, 5 seeds; bold as in the paper.",
+        "",
+        "| Task | " + " | ".join(label for _, label in PAPER_COLUMNS) + " |",
+        "|---" * (len(PAPER_COLUMNS) + 1) + "|",
+    ]
+    for task, label in PAPER_ROWS:
+        cells = []
+        for method, _ in PAPER_COLUMNS:
+            mean, std, bold = PAPER_TABLE[task][method]
+            text = f"{mean:.2f} ± {std:.2f}"
+            cells.append(f"**{text}**" if bold else text)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines

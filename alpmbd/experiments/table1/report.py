@@ -1,0 +1,163 @@
+"""The table from the cells: per-row statistics and the best method, ``table1.md`` and the terminal summary.
+
+Rows follow :data:`alpmbd.tasks.brax_tasks.TASK_SPECS` (the paper's order), columns
+:data:`alpmbd.methods.METHOD_SPECS` (registry order), both restricted to the selection;
+labels come from the same registries. The paper's own table is a separate block
+(:mod:`alpmbd.experiments.table1.paper`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable
+
+from alpmbd import methods as methods_lib
+from alpmbd.experiments.common import mean_std
+from alpmbd.experiments.table1.config import Table1Config
+from alpmbd.experiments.table1.paper import paper_markdown
+from alpmbd.tasks import brax_tasks
+
+
+def ordered(selected: Iterable[str], order: Iterable[str]) -> list[str]:
+    """``selected`` in the order of ``order``; names ``order`` lacks follow, as given (none is dropped)."""
+    selected, order = list(selected), list(order)
+    return [x for x in order if x in selected] + [x for x in selected if x not in order]
+
+
+def method_order(methods: Iterable[str]) -> list[str]:
+    """``methods`` in the registry's order (Table I's columns)."""
+    return ordered(methods, methods_lib.method_names())
+
+
+def task_order(tasks: Iterable[str]) -> list[str]:
+    """``tasks`` in the paper's row order (Table I's rows)."""
+    return ordered(tasks, brax_tasks.TABLE_TASKS)
+
+
+def method_labels(methods: Iterable[str]) -> dict[str, str]:
+    """``{method: label}`` from the registry (the name itself for a method no longer registered)."""
+    specs = methods_lib.METHOD_SPECS
+    return {m: specs[m].label if m in specs else m for m in methods}
+
+
+def task_labels(tasks: Iterable[str]) -> dict[str, str]:
+    """``{task: label}`` from :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`."""
+    specs = brax_tasks.TASK_SPECS
+    return {t: specs[t].label if t in specs else t for t in tasks}
+
+
+def assemble(config: Table1Config, cells: dict) -> dict:
+    """The table from cell records ``{(task, method, seed): record}``: per-row stats and the best method."""
+    rows = {}
+    for task in config.tasks:
+        row = {}
+        for method in config.methods:
+            recs = [cells.get((task, method, s)) for s in range(config.seeds)]
+            recs = [r for r in recs if r is not None]
+            row[method] = {
+                "score": mean_std(r["score"] for r in recs),
+                "per_seed": [r["score"] for r in recs],
+                "seeds_done": len(recs),
+                "nonfinite_finals": sum(r["score"] is None for r in recs),
+                "best_sample_reward": mean_std(r["best_sample_reward"] for r in recs),
+                "solve_s": mean_std(r["solve_s"] for r in recs),
+                "compile_s": max((r["compile_s"] for r in recs), default=None),
+                "devices": sorted({r["devices"] for r in recs}),
+            }
+        zero_by_seed = {}  # the zero-action score depends on the seed only
+        for m in config.methods:
+            for s in range(config.seeds):
+                if (r := cells.get((task, m, s))) is not None:
+                    zero_by_seed[s] = r["zero_action_score"]
+        means = {m: row[m]["score"]["mean"] for m in config.methods if row[m]["score"]["mean"] is not None}
+        best_value = max((round(v, 2) for v in means.values()), default=None)
+        best = [m for m, v in means.items() if round(v, 2) == best_value]
+        rows[task] = {
+            "methods": row,
+            "best": best,
+            "zero_action": mean_std(zero_by_seed[s] for s in sorted(zero_by_seed)),
+        }
+    return rows
+
+
+def _fmt(stats: dict) -> str:
+    """``mean ± std`` to 2 decimals, or ``n/a`` without data."""
+    if stats["mean"] is None:
+        return "n/a"
+    return f"{stats['mean']:.2f} ± {stats['std']:.2f}"
+
+
+def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
+    """``table1.md``: our table (bold = best mean per row at 2 decimals), timings, the paper's table."""
+    b = config.budget
+    tasks = task_order(config.tasks)
+    config = dataclasses.replace(config, methods=tuple(method_order(config.methods)))
+    labels, row_labels = method_labels(config.methods), task_labels(tasks)
+    head = "| Task | " + " | ".join(labels[m] for m in config.methods) + " | zero actions |"
+    sep = "|---" * (len(config.methods) + 2) + "|"
+    lines = [
+        "# Table I: per-step reward of open-loop trajectory optimization on Brax",
+        "",
+        f"Measured by `alpmbd table1` ({config.scale} scale): N = {b.num_samples} samples, T = {b.T} levels "
+        f"({b.T - 1} iterations), H = {b.horizon}, the same for every method; mean ± std over "
+        f"{config.seeds} seeds (population std); bold = best mean in the row (to 2 decimals). "
+        f"Devices: {meta['devices']} x {meta['platform']}.",
+        "",
+        head,
+        sep,
+    ]
+    for task in tasks:
+        row = rows[task]
+        cells = []
+        for m in config.methods:
+            text = _fmt(row["methods"][m]["score"])
+            n = row["methods"][m]["seeds_done"]
+            if n < config.seeds:
+                text += f" ({n}/{config.seeds} seeds)"
+            cells.append(f"**{text}**" if m in row["best"] else text)
+        lines.append(f"| {row_labels[task]} | " + " | ".join(cells) + f" | {_fmt(row['zero_action'])} |")
+    lines += [
+        "",
+        "Wall time per cell: solve seconds (mean over seeds, after compile) / compile seconds (once per task and "
+        "method in a process).",
+        "",
+        "| Task | " + " | ".join(labels[m] for m in config.methods) + " |",
+        "|---" * (len(config.methods) + 1) + "|",
+    ]
+    for task in tasks:
+        cells = []
+        for m in config.methods:
+            r = rows[task]["methods"][m]
+            if r["solve_s"]["mean"] is None:
+                cells.append("n/a")
+            else:
+                cells.append(f"{r['solve_s']['mean']:.1f} s / {r['compile_s']:.1f} s")
+        lines.append(f"| {row_labels[task]} | " + " | ".join(cells) + " |")
+    if meta.get("sweep_wall_s") is not None:
+        lines += [
+            "",
+            f"This invocation: {meta['cells_run']} cells run, {meta['cells_reused']} reused from disk, "
+            f"{meta['sweep_wall_s']:.0f} s wall in total (compiles, renders and plots included).",
+        ]
+    lines += ["", *paper_markdown()]
+    return "\n".join(lines) + "\n"
+
+
+def format_summary(payload: dict) -> str:
+    """A short plain-text view of the table (a ``table1.json`` payload) for the terminal."""
+    methods = method_order(payload["methods"])
+    labels = method_labels(methods) | payload.get("labels", {}).get("methods", {})
+    lines = [f"{'task':<12} " + " ".join(f"{labels[m]:>16}" for m in methods) + f" {'zero actions':>16}"]
+    for task in task_order(payload["tasks"]):
+        row = payload["rows"][task]
+        cells = []
+        for m in methods:
+            text = _fmt(row["methods"][m]["score"]).replace("±", "+-")
+            cells.append(f"{('*' + text) if m in row['best'] else text:>16}")
+        lines.append(f"{task:<12} " + " ".join(cells) + f" {_fmt(row['zero_action']).replace('±', '+-'):>16}")
+    b = payload["budget"]
+    lines.append(
+        f"(* = best; N={b['num_samples']}, T={b['T']}, H={b['horizon']}; {payload['cells_run']} cells run, "
+        f"{payload['cells_reused']} reused; {payload['sweep_wall_s']:.0f} s)"
+    )
+    return "\n".join(lines)

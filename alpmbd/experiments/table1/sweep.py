@@ -1,0 +1,175 @@
+"""One Table I sweep: check the budget, reuse or run every cell, write the table, figures and ``config.json``.
+
+Everything is checked before anything is written: the configuration (when it is made),
+every task's memory, and that ``out`` does not hold a sweep with another budget or other
+method parameters (``config.json``). Each cell is written as soon as it is solved
+(:mod:`alpmbd.experiments.table1.cells`), so an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import platform
+import time
+from pathlib import Path
+
+from alpmbd import io, validation
+from alpmbd.experiments.table1 import cells as cells_lib
+from alpmbd.experiments.table1.config import Table1Config
+from alpmbd.experiments.table1.figures import plot_convergence, render_cells
+from alpmbd.experiments.table1.paper import paper_record
+from alpmbd.experiments.table1.report import assemble, format_markdown, method_labels, task_labels
+from alpmbd.experiments.table1.runner import Runner
+
+
+def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner | None = None) -> dict:
+    """Run (or resume) the sweep into ``out`` and write the table; returns the ``table1.json`` payload.
+
+    Args:
+      config: the sweep.
+      out: output folder (created); see :mod:`alpmbd.experiments.table1` for its layout.
+      progress: show a progress bar (one step per cell).
+      runner: compiled solvers to reuse (default: a new :class:`Runner` on ``config.devices``).
+
+    Raises:
+      InputError: bad configuration, too few devices, a budget that does not fit in
+        memory, or an ``out`` folder holding a sweep with a different budget.
+    """
+    from tqdm import tqdm
+
+    from alpmbd.tasks import brax_tasks
+
+    out = Path(out)
+    start = time.perf_counter()
+    if runner is None:
+        runner = Runner(brax_tasks.sample_mesh(config.devices), config.fast_compile)
+    budget = config.budget
+    tasks = {name: runner.task(name, config.backend) for name in config.tasks}
+    for task in tasks.values():  # every task's memory before any work
+        brax_tasks.check_memory(task, budget.num_samples, budget.horizon, budget.T - 1, runner.mesh)
+    out.mkdir(parents=True, exist_ok=True)
+    record = config_record(config, runner)
+    check_same_sweep(out / "config.json", record)
+    io.write_json(out / "config.json", record)
+
+    cells, todo, unreadable = cells_lib.scan_cells(config, tasks, out)
+    total = len(config.tasks) * len(config.methods) * config.seeds
+    with tqdm(total=total, initial=total - len(todo), desc="table1", unit="cell", disable=not progress) as bar:
+        for path in unreadable:
+            bar.write(f"table1: {path} is corrupt or from another budget; running that cell again.")
+        for task_name, m, s in todo:
+            bar.set_description(f"table1 {task_name}/{m}/seed{s}")
+            rec = runner.run_cell(config, task_name, m, s)
+            cells_lib.write_cell(out, rec)
+            cells[(task_name, m, s)] = rec
+            score = "non-finite" if rec["score"] is None else f"{rec['score']:.3f}"
+            bar.set_postfix_str(f"score {score}, {rec['solve_s']:.1f} s")
+            bar.update(1)
+
+    files = {
+        "table_md": str(out / "table1.md"),
+        "table_json": str(out / "table1.json"),
+        "config": str(out / "config.json"),
+    }
+    if config.render:
+        if plot_convergence(config, cells, 0, out / "convergence.png"):
+            files["convergence"] = str(out / "convergence.png")
+        files["renders"] = render_cells(config, runner, cells, 0, out)
+    rows = assemble(config, cells)
+    meta = {
+        "devices": runner.num_devices,
+        "platform": runner.platform,
+        "cells_run": len(todo),
+        "cells_reused": total - len(todo),
+        "cells_rerun_unreadable": unreadable,
+        "sweep_wall_s": time.perf_counter() - start,
+    }
+    payload = {
+        "experiment": "table1",
+        "scale": config.scale,
+        "budget": dataclasses.asdict(budget),
+        "tasks": list(config.tasks),
+        "methods": list(config.methods),
+        "labels": {"tasks": task_labels(config.tasks), "methods": method_labels(config.methods)},
+        "seeds": config.seeds,
+        "rows": rows,
+        "paper": paper_record(),
+        "files": files,
+    } | meta
+    io.write_json(out / "table1.json", payload)
+    io.write_text(out / "table1.md", format_markdown(config, rows, meta))
+    return payload
+
+
+def config_record(config: Table1Config, runner: Runner) -> dict:
+    """``config.json``: the configuration, budget, each method's parameters, tasks, devices, versions."""
+    import jax
+
+    from alpmbd.tasks import brax_tasks
+
+    tasks = {}
+    for name in config.tasks:
+        task = runner.task(name, config.backend)
+        tasks[name] = {
+            "backend": task.backend,
+            "temperature": config.temperature_of(task),
+            "nu": task.nu,
+            "dt": task.dt,
+        }
+    return {
+        "experiment": "table1",
+        "config": dataclasses.asdict(config),
+        "budget": dataclasses.asdict(config.budget) | {"env_steps_per_cell": config.budget.env_steps},
+        "methods": {m: config.method_params(m) for m in config.methods},
+        "tasks": tasks,
+        "reward": "mean per-step reward of the final action sequence over the horizon",
+        "seeds": "seed k: reset state from split(key(k))[0], sampler noise from split(key(k))[1]",
+        "devices": runner.num_devices,
+        "platform": runner.platform,
+        "compiler_options": runner.compiler_options(),
+        "versions": {
+            "jax": jax.__version__,
+            "python": platform.python_version(),
+            "brax": _version("brax"),
+            "alpmbd": _version("alpmbd"),
+        },
+        "mesh_axis": brax_tasks.SAMPLE_AXIS,
+    }
+
+
+def _version(package: str) -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def _sweep_identity(record: dict) -> dict:
+    """What two sweeps into one folder must share: the budget, backend, temperature, each method's parameters."""
+    cfg = record["config"]
+    identity = {"budget": {k: record["budget"][k] for k in ("num_samples", "T", "horizon")}}
+    return identity | {k: cfg[k] for k in ("backend", "temperature")} | {"methods": record["methods"]}
+
+
+def check_same_sweep(path: Path, record: dict) -> None:
+    """Refuse (one sentence) when ``path`` holds a ``config.json`` of another sweep than ``record``.
+
+    Another sweep: another budget, backend or temperature override, or other parameters
+    for a method both sweeps run. An unreadable or missing file is no sweep.
+    """
+    try:
+        old_identity = _sweep_identity(io.read_json(path))
+        old_methods = dict(old_identity.pop("methods"))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return  # no (readable) earlier config: nothing to protect
+    new_identity = _sweep_identity(record)
+    new_methods = new_identity.pop("methods")
+    diffs = [f"{k}: {old_identity[k]} -> {new_identity[k]}" for k in new_identity if old_identity[k] != new_identity[k]]
+    diffs += [f"{m}: {old_methods[m]} -> {p}" for m, p in new_methods.items() if old_methods.get(m, p) != p]
+    if diffs:
+        raise validation.InputError(
+            f"{path.parent} holds a table1 sweep with another budget or method parameters ({', '.join(diffs)}); "
+            "use another --out."
+        )

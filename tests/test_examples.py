@@ -1,0 +1,48 @@
+"""The scripts in examples/ run (small sizes) and do what they print."""
+
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _main(name: str):
+    return runpy.run_path(str(EXAMPLES / name))["main"]
+
+
+def test_own_reward_every_method_removes_most_of_the_cost(capsys):
+    # measured at this size: every method from -10 to between -5.2 and -3.8
+    results = _main("own_reward.py")(["--samples", "64", "--T", "20"])
+    out = capsys.readouterr().out
+    assert results["start"] == pytest.approx(-10.0)
+    methods = {k: v for k, v in results.items() if k != "start"}
+    assert set(methods) >= {"vp", "lp", "mppi", "cem"}
+    for name, value in methods.items():
+        assert value > results["start"] + 3.0, (name, value)
+    assert max(methods.values()) > results["start"] + 5.0
+    assert "LP-MBD: reward" in out and "start (stand still): reward -10.000" in out
+
+
+def test_own_mpc_task_reaches_the_goal_without_collision(capsys):
+    results = _main("own_mpc_task.py")(["--samples", "32", "--T", "6", "--steps", "50"])
+    out = capsys.readouterr().out
+    assert results["reached_goal"] and results["final_distance"] < 0.1 and results["collisions"] == 0
+    assert results["return"] > 0.5 * results["still_return"]  # rewards are negative: at least 2x better
+    assert results["compiles"] == 1
+    assert "ReachTask satisfies MPCTask: True" in out and "reached goal True" in out
+
+
+def test_own_scheduled_task_trains_a_scheduler_and_drives_with_it(capsys):
+    # measured (6 iterations, seeds 0-3): augmented reward/step +0.16 to +0.22, mean T -0.26 to -1.23
+    results = _main("own_scheduled_task.py")(["--iterations", "6"])
+    out = capsys.readouterr().out
+    (r0, _, T0), (r1, _, T1) = results["before"], results["after"]
+    assert r1 > r0 + 0.08, (r0, r1)
+    assert T1 < T0 - 0.1, (T0, T1)
+    assert results["final_distance"] < 0.2
+    assert all(2 <= T <= 8 for T in results["T"])
+    assert "ParkTask satisfies SchedulableTask: True" in out and "ALP-MBD episode" in out

@@ -1,0 +1,89 @@
+"""Packaging: the core runs without the optional extras; package files are in place."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EXTRAS = ("flax", "optax", "brax", "mujoco", "matplotlib", "tqdm")
+
+_BLOCK_AND_SOLVE = textwrap.dedent(
+    """
+    import importlib.abc, sys
+
+    BLOCKED = {blocked!r}
+
+    class Block(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name.split(".")[0] in BLOCKED:
+                raise ImportError(f"{{name}} is an optional extra")
+            return None
+
+    sys.meta_path.insert(0, Block())
+    import jax, jax.numpy as jnp
+    import alpmbd, alpmbd.mpc, alpmbd.schedules, alpmbd.sampler, alpmbd.methods
+
+    target = jnp.linspace(-0.5, 0.5, 8).reshape(4, 2)
+    reward = lambda Y: -jnp.sum((Y - target) ** 2, axis=(1, 2))
+    method = alpmbd.lp_mbd(sigma_max=1.0, num_samples=64)
+    result = alpmbd.Solver(reward, method.config)(jax.random.key(0), jnp.zeros((4, 2)), T=10, schedule=method.schedule)
+    start = float(reward(jnp.zeros((1, 4, 2)))[0])
+    loaded = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
+    print(start, float(result.info.final_reward), loaded)
+    """
+)
+
+
+def test_core_runs_without_the_extras():
+    code = _BLOCK_AND_SOLVE.format(blocked=EXTRAS)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    start, final, loaded = out.stdout.split(" ", 2)
+    assert loaded.strip() == "[]"
+    assert float(final) > 0.2 * float(start)  # start -0.67: the solve removes most of the error
+
+
+def test_core_dependencies_are_ranges_and_extras_hold_the_rest():
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    core = meta["dependencies"]
+    assert sorted(d.split(">")[0].split("=")[0].split("<")[0] for d in core) == ["jax", "jaxlib", "numpy"]
+    assert not any("==" in d for d in core)
+    extras = " ".join(" ".join(v) for v in meta["optional-dependencies"].values())
+    for name in EXTRAS:
+        assert name in extras
+
+
+def test_constraints_pin_every_declared_package():
+    pins = {
+        line.split("==")[0].lower()
+        for line in (ROOT / "constraints.txt").read_text().splitlines()
+        if "==" in line and not line.startswith("#")
+    }
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    declared = list(meta["dependencies"]) + [d for v in meta["optional-dependencies"].values() for d in v]
+    names = {d.split(">")[0].split("=")[0].split("<")[0].split("[")[0].lower() for d in declared}
+    assert names - {"alpmbd"} <= pins
+
+
+def test_package_files():
+    for name in ("LICENSE", "CITATION.cff", "alpmbd/py.typed"):
+        assert (ROOT / name).is_file(), name
+    assert "Adaptive Linear Path Model-Based Diffusion" in (ROOT / "CITATION.cff").read_text()
+
+
+def test_nothing_refers_to_a_path_outside_the_repository():
+    outside = ("../" + "shared", "shared/" + "paper", "DESIGN" + ".md", "DESIGN" + " section")
+    offenders = []
+    for path in ROOT.rglob("*"):
+        parts = path.relative_to(ROOT).parts
+        if not path.is_file() or parts[0].startswith(".") or parts[0] in ("runs", "build") or "egg-info" in parts[0]:
+            continue
+        if path.suffix not in (".py", ".md", ".toml", ".cff", ".txt", ".json", ".cfg", "") or "__pycache__" in parts:
+            continue
+        text = path.read_text(errors="ignore")
+        offenders += [f"{path.relative_to(ROOT)}: {s}" for s in outside if s in text]
+    assert offenders == []

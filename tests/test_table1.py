@@ -1,0 +1,271 @@
+"""Table I without Brax compiles: registries, configuration, cell keys, sweep identity, report, devices.
+
+The sweep itself (solves, resume, renders) is tested on tiny budgets in ``tests/test_brax_tasks.py``.
+"""
+
+import argparse
+import dataclasses
+import json
+import subprocess
+import sys
+import types
+
+import pytest
+
+from alpmbd import InputError, devices, schedules
+from alpmbd import methods as methods_lib
+from alpmbd.experiments import table1
+from alpmbd.experiments.table1 import paper, sweep
+from alpmbd.tasks import brax_tasks
+
+PAPER_ORDER = ("ant", "hopper", "halfcheetah", "walker2d", "reacher", "pusher")
+
+
+def _fake_task(name: str, backend: str | None = None):
+    spec = brax_tasks.TASK_SPECS[name]
+    return types.SimpleNamespace(name=name, backend=backend or spec.backend, temperature=spec.temperature)
+
+
+def _cell(config, task: str, method: str, seed: int, score: float) -> dict:
+    """A finished cell record as :meth:`table1.Runner.run_cell` writes it (made up numbers)."""
+    levels = config.budget.T - 1
+    return {
+        "key": table1.cell_key(config, _fake_task(task), method, seed),
+        "score": score,
+        "best_sample_reward": score + 0.1,
+        "zero_action_score": -0.5,
+        "num_nonfinite_samples": 0,
+        "actions": [[0.0]],
+        "history": {
+            "level": list(range(levels, 0, -1)),
+            "proposal_std": [0.3] * levels,
+            "best_sample_reward": [score + 0.1] * levels,
+            "mean_sample_reward": [score - 0.1 * i for i in range(levels)],
+        },
+        "solve_s": 1.5,
+        "compile_s": 2.0,
+        "compiled_in_this_cell": seed == 0,
+        "devices": 1,
+        "platform": "cpu",
+        "finished_at": "2024-01-01T00:00:00",
+    }
+
+
+def _meta() -> dict:
+    return {"devices": 1, "platform": "cpu", "cells_run": 0, "cells_reused": 0, "sweep_wall_s": 1.0}
+
+
+@pytest.fixture
+def flat_method():
+    """A dummy registered method (constant std 0.5 under its own name, label and colour); unregistered after."""
+
+    def flat(sigma: float = 0.5, **config):
+        schedule = schedules.make_schedule("constant", sigma=sigma)
+        return methods_lib.Method("flat", schedule, methods_lib.SamplerConfig(**config))
+
+    spec = methods_lib.MethodSpec(
+        "flat", "Flat-Test", flat, "tab:green", (methods_lib.MethodParam("sigma", 0.5, "constant std > 0"),)
+    )
+    methods_lib.register_method(spec)
+    try:
+        yield spec
+    finally:
+        methods_lib.unregister_method("flat")
+
+
+def test_rows_labels_choices_and_temperatures_come_from_the_task_specs():
+    specs = brax_tasks.TASK_SPECS
+    assert tuple(specs) == PAPER_ORDER == brax_tasks.TABLE_TASKS == table1.Table1Config().tasks
+    assert [(s.name, s.label) for s in specs.values()] == list(paper.PAPER_ROWS)
+    assert brax_tasks.TASKS == tuple(sorted(PAPER_ORDER))
+    assert {n: s.temperature for n, s in specs.items()} == {
+        "ant": 0.1,
+        "hopper": 0.1,
+        "halfcheetah": 0.4,
+        "walker2d": 0.1,
+        "reacher": 1.0,
+        "pusher": 1.0,
+    }
+    assert {n: s.backend for n, s in specs.items() if s.backend != "positional"} == {"pusher": "generalized"}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        specs["ant"].temperature = 0.2
+    with pytest.raises(TypeError):
+        specs["humanoid"] = specs["ant"]  # read-only registry
+    with pytest.raises(InputError, match="backend must be one of positional"):
+        brax_tasks.BraxTaskSpec("x", "X", "bullet", 0.1, lambda backend: None)
+
+    # every task is a row, in the paper's order, under its label (none drops out of the table)
+    config = table1.Table1Config(tasks=tuple(reversed(PAPER_ORDER)), methods=("lp",), seeds=1)
+    cells = {(t, "lp", 0): _cell(config, t, "lp", 0, 0.25) for t in PAPER_ORDER}
+    md = table1.format_markdown(config, table1.assemble(config, cells), _meta())
+    ours = md[: md.index("## The paper's Table I")]
+    positions = [ours.index(f"| {specs[t].label} | **0.25 ± 0.00** |") for t in PAPER_ORDER]
+    assert positions == sorted(positions)
+
+    parser = argparse.ArgumentParser()
+    table1.add_subcommand(parser.add_subparsers(dest="command"))
+    help_text = parser._subparsers._group_actions[0].choices["table1"].format_help()
+    for spec in specs.values():
+        assert f"{spec.name} {spec.temperature}" in " ".join(help_text.split())
+
+
+def test_cell_keys_keep_their_format_so_old_cell_files_are_reused(tmp_path):
+    config = table1.Table1Config(tasks=("hopper", "reacher"), seeds=1, num_samples=16, T=3)
+    expected_params = {
+        "cem": {"sigma": 0.3, "elite_fraction": 0.1},
+        "mppi": {"sigma": 0.3},
+        "vp": {"beta0": 0.0001, "beta1": 0.01},
+        "lp": {"sigma_max": 1.8},
+    }
+    for method, params in expected_params.items():
+        key = table1.cell_key(config, _fake_task("hopper"), method, 0)
+        assert key == {
+            "task": "hopper",
+            "backend": "positional",
+            "method": method,
+            "seed": 0,
+            "N": 16,
+            "T": 3,
+            "H": 50,
+            "temperature": 0.1,
+            "params": params,
+        }
+        assert list(key["params"]) == list(params)  # the registered parameters' order
+    # a cell file as the single-module table1 wrote it (the same key, through JSON) is reused
+    old = _cell(config, "reacher", "vp", 0, -0.2)
+    path = table1.cell_path(tmp_path, "reacher", "vp", 0)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps(old, indent=1))
+    key = table1.cell_key(config, _fake_task("reacher"), "vp", 0)
+    assert table1.read_cell(path, key) == old
+    assert table1.read_cell(path, key | {"T": 4}) is None  # stale: another budget
+    assert table1.read_cell(path, key | {"params": {"beta0": 0.001, "beta1": 0.01}}) is None
+    table1.write_cell(tmp_path / "again", old)
+    assert table1.read_cell(table1.cell_path(tmp_path / "again", "reacher", "vp", 0), key) == old
+
+
+def test_method_parameters_are_the_registered_ones_with_table1_overrides():
+    config = table1.Table1Config()
+    assert config.methods == methods_lib.method_names() == ("cem", "mppi", "vp", "lp")
+    for name in config.methods:
+        assert config.method_params(name) == methods_lib.get_spec(name).defaults()
+    overridden = table1.Table1Config(sigma=0.5, sigma_max=2.0, beta1=0.02, elite_fraction=0.2)
+    assert overridden.method_params("cem") == {"sigma": 0.5, "elite_fraction": 0.2}
+    assert overridden.method_params("mppi") == {"sigma": 0.5}
+    assert overridden.method_params("vp") == {"beta0": 1e-4, "beta1": 0.02}
+    assert overridden.method_params("lp") == {"sigma_max": 2.0}
+    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp; got 'ilqr'."):
+        config.method_params("ilqr")  # no silent fallback to another method's parameters
+    for kwargs, message in [
+        ({"sigma_max": 0}, "sigma_max must be finite and > 0, got 0."),
+        ({"beta0": 1.5}, "beta0 must lie in (0, 1), got 1.5."),
+        ({"sigma": -1}, "sigma must be finite and > 0, got -1."),
+        ({"elite_fraction": 0}, "elite_fraction must lie in (0, 1], got 0."),
+    ]:
+        with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+            table1.Table1Config(**kwargs)
+
+    budget = config.budget
+    built = table1.make_method("cem", config.method_params("cem"), budget, 0.4)
+    assert built == methods_lib.cem(
+        sigma=0.3, elite_fraction=0.1, num_samples=budget.num_samples, temperature=0.4, history=budget.T - 1
+    )
+
+
+def test_a_registered_method_gets_a_column_label_colour_and_cli_choice(tmp_path, flat_method):
+    config = table1.Table1Config(tasks=("hopper", "reacher"), seeds=2, num_samples=16, T=4)
+    assert config.methods[-1] == "flat" and config.method_params("flat") == {"sigma": 0.5}
+    assert table1.Table1Config(sigma=0.2).method_params("flat") == {"sigma": 0.2}  # the override applies to it too
+    cells = {
+        (t, m, s): _cell(config, t, m, s, score)
+        for t in config.tasks
+        for m, score in (("lp", 0.3), ("flat", 0.6))
+        for s in range(2)
+    }
+    config = dataclasses.replace(config, methods=("flat", "lp"))
+    rows = table1.assemble(config, cells)
+    assert rows["hopper"]["best"] == ["flat"] and rows["hopper"]["methods"]["flat"]["seeds_done"] == 2
+    md = table1.format_markdown(config, rows, _meta())
+    assert "| Task | LP-MBD | Flat-Test | zero actions |" in md  # registry order
+    assert "| Hopper | 0.30 ± 0.00 | **0.60 ± 0.00** | -0.50 ± 0.00 |" in md
+    payload = {
+        "methods": list(config.methods),
+        "tasks": list(config.tasks),
+        "rows": rows,
+        "budget": dataclasses.asdict(config.budget),
+        "cells_run": 0,
+        "cells_reused": 8,
+        "sweep_wall_s": 1.0,
+    }
+    summary = table1.format_summary(payload)
+    assert "Flat-Test" in summary.splitlines()[0] and "*0.60 +- 0.00" in summary
+    assert table1.plot_convergence(config, cells, 0, tmp_path / "convergence.png")
+    assert (tmp_path / "convergence.png").stat().st_size > 10_000
+
+    parser = argparse.ArgumentParser()
+    table1.add_subcommand(parser.add_subparsers(dest="command"))
+    help_text = " ".join(parser._subparsers._group_actions[0].choices["table1"].format_help().split())
+    assert "comma-separated: cem,mppi,vp,lp,flat [all]" in help_text
+
+    methods_lib.unregister_method("flat")
+    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp; got 'flat'."):
+        table1.Table1Config(methods=("flat",))
+
+
+def _record(methods: dict, num_samples: int = 16, backend=None) -> dict:
+    """The parts of ``config.json`` the sweep identity reads (plus fields it ignores)."""
+    return {
+        "experiment": "table1",
+        "config": {"backend": backend, "temperature": None, "sigma_max": 1.8, "seeds": 1},
+        "budget": {"num_samples": num_samples, "T": 3, "horizon": 50, "env_steps_per_cell": 1},
+        "methods": methods,
+    }
+
+
+def test_an_out_folder_of_another_sweep_is_refused_in_one_sentence(tmp_path):
+    path = tmp_path / "config.json"
+    defaults = {m: methods_lib.get_spec(m).defaults() for m in ("cem", "lp")}
+    path.write_text(json.dumps(_record(defaults)))  # as the single-module table1 wrote it
+    sweep.check_same_sweep(path, _record(defaults))
+    sweep.check_same_sweep(path, _record({"lp": defaults["lp"], "vp": {"beta0": 0.5, "beta1": 0.6}}))
+    for record, what in [
+        (_record({"lp": {"sigma_max": 2.0}}), "lp: {'sigma_max': 1.8} -> {'sigma_max': 2.0}"),
+        (_record(defaults, num_samples=32), "budget: "),
+        (_record(defaults, backend="generalized"), "backend: None -> generalized"),
+    ]:
+        with pytest.raises(InputError, match="holds a table1 sweep with another budget or method parameters") as err:
+            sweep.check_same_sweep(path, record)
+        assert what in str(err.value) and len(str(err.value).splitlines()) == 1
+    path.write_text("{not json")
+    sweep.check_same_sweep(path, _record({"lp": {"sigma_max": 2.0}}))  # unreadable: nothing to protect
+
+
+def test_the_paper_block_is_labelled_and_cites_the_paper_by_title():
+    lines = paper.paper_markdown()
+    assert lines[0] == "## The paper's Table I (for reference; not measured here)"
+    assert "*Adaptive Linear Path Model-Based Diffusion*" in lines[2]
+    assert "| Hopper | 2.24 ± 0.05 | 2.31 ± 0.05 | 2.74 ± 0.03 | **2.74 ± 0.01** |" in lines
+    record = paper.paper_record()
+    assert record["source"].startswith("Adaptive Linear Path Model-Based Diffusion, Table I")
+    assert record["rows"]["pusher"]["vp"] == {"mean": -0.53, "std": 0.11, "bold": True}
+
+
+def test_host_device_flags_replace_an_earlier_count_and_keep_other_flags():
+    flags = devices.host_device_flags(2, "--xla_a=1 --xla_force_host_platform_device_count=8 --xla_b=2")
+    assert flags == "--xla_a=1 --xla_b=2 --xla_force_host_platform_device_count=2"
+    assert table1.host_device_flags is devices.host_device_flags  # the old name still works
+    with pytest.raises(InputError, match="devices must be an integer >= 1, got 0."):
+        devices.host_device_flags(0)
+
+
+def test_importing_table1_and_building_its_cli_does_not_import_brax():
+    code = (
+        "import argparse, sys\n"
+        "from alpmbd.experiments import table1\n"
+        "table1.add_subcommand(argparse.ArgumentParser().add_subparsers())\n"
+        "table1.Table1Config(tasks=('pusher',), methods=('lp',))\n"
+        "print(sorted(m for m in ('brax', 'mujoco', 'matplotlib', 'tqdm') if m in sys.modules))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "[]"
