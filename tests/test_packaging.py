@@ -87,3 +87,52 @@ def test_nothing_refers_to_a_path_outside_the_repository():
         text = path.read_text(errors="ignore")
         offenders += [f"{path.relative_to(ROOT)}: {s}" for s in outside if s in text]
     assert offenders == []
+
+
+LAYERS = {
+    "validation": 0, "io": 0, "fastmath": 0, "plotting": 0,
+    "schedules": 1, "weighting": 1, "noise": 1,
+    "sampler": 2,
+    "methods": 3, "devices": 3,
+    "tasks": 4,
+    "mpc": 5,
+    "adaptive": 6,
+    "policies": 7,
+    "experiments": 8,
+    "__init__": 3,  # the package root re-exports the core (schedules .. methods)
+    "cli": 9, "__main__": 10,
+}  # fmt: skip
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    return LAYERS.get(parts[1]) if parts[0] == "alpmbd" and len(parts) > 1 else None
+
+
+def test_no_layer_imports_a_layer_above_it():
+    import ast
+
+    upward = []
+    for path in (ROOT / "alpmbd").rglob("*.py"):
+        module = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+        own = _layer(module)
+        assert own is not None, f"{module} belongs to no layer"
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            upward += [f"{module} imports {n}" for n in names if (_layer(n) or -1) > own]
+    assert upward == []
+
+
+def test_python_dash_m_and_version():
+    import alpmbd
+
+    out = subprocess.run(
+        [sys.executable, "-m", "alpmbd", "--version"], capture_output=True, text=True, timeout=120, cwd=ROOT
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == f"alpmbd {alpmbd.__version__}"

@@ -1,13 +1,10 @@
-"""Helpers every experiment shares: summary statistics, the plotting setup, figure writes.
-
-Figures are drawn with matplotlib's non-interactive ``Agg`` backend, selected here once
-(:func:`pyplot`) rather than in every module, and written atomically through
-:mod:`alpmbd.io` (:func:`save_figure`).
+"""Helpers every experiment shares: summary statistics, the drive loop, the plotting setup
+(:func:`alpmbd.plotting.pyplot` and :func:`~alpmbd.plotting.save_figure`, re-exported here)
+and the CLI's common options.
 """
 
 from __future__ import annotations
 
-import io as _stdlib_io
 import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -15,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from alpmbd import io
+from alpmbd.plotting import pyplot, save_figure  # noqa: F401  (the experiments' plotting setup)
 from alpmbd.tasks.base import MPCTask
 
 
@@ -44,27 +41,6 @@ def json_float(x: Any) -> float | None:
     """``float(x)``, or None when it is not finite (JSON has no NaN)."""
     x = float(x)
     return x if math.isfinite(x) else None
-
-
-def pyplot():
-    """``matplotlib.pyplot`` on the non-interactive ``Agg`` backend (no display needed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save_figure(fig, path: str | Path, dpi: int = 110, close: bool = True) -> Path:
-    """Render ``fig`` (format from the suffix, e.g. ``.png``) and write it atomically; returns ``path``."""
-    path = Path(path)
-    buffer = _stdlib_io.BytesIO()
-    fig.savefig(buffer, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-    io.write_bytes(path, buffer.getvalue())
-    if close:
-        pyplot().close(fig)
-    return path
 
 
 # -- command line ------------------------------------------------------------------------

@@ -37,12 +37,12 @@ def plot_tracks(
     Each map shows the road band ``|d| <= road_half_width`` (grey), the reference path
     (dashed), the obstacles (red), the start (green triangle) and the goal (black cross).
     """
-    from alpmbd.experiments import common
+    from alpmbd import plotting
 
     if not track_list:
         raise validation.InputError("plot_tracks needs at least one track, got an empty list.")
     validation.check_int_at_least("columns", columns, 1)
-    plt = common.pyplot()
+    plt = plotting.pyplot()
     rows = math.ceil(len(track_list) / columns)
     fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.0 * rows), squeeze=False)
     for ax, track in zip(axes.flat, track_list, strict=False):
@@ -64,4 +64,4 @@ def plot_tracks(
     for ax in list(axes.flat)[len(track_list) :]:
         ax.axis("off")
     fig.tight_layout()
-    return common.save_figure(fig, path, dpi=dpi)
+    return plotting.save_figure(fig, path, dpi=dpi)
