@@ -17,8 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import InputError, devices, schedules
-from alpmbd import methods as methods_lib
+from alpmbd import InputError, devices
 from alpmbd.experiments import table1
 from alpmbd.tasks import brax_tasks
 
@@ -148,24 +147,6 @@ def test_sweep_resumes_and_reproduces_cells_bit_for_bit(runner, tmp_path):
     other = table1.Table1Config(tasks=("hopper",), methods=("lp",), seeds=1, num_samples=8, T=3, horizon=5)
     with pytest.raises(InputError, match="another budget"):
         table1.run(other, tmp_path, progress=False, runner=runner)
-
-
-def _flat(sigma: float = 0.5, **config) -> methods_lib.Method:
-    """A dummy method: a constant std, softmax weights (MPPI under another name)."""
-    schedule = schedules.make_schedule("constant", sigma=sigma)
-    return methods_lib.Method("flat", schedule, methods_lib.SamplerConfig(**config))
-
-
-@pytest.fixture
-def flat_method():
-    spec = methods_lib.MethodSpec(
-        "flat", "Flat-Test", _flat, "tab:green", (methods_lib.MethodParam("sigma", 0.5, "constant std > 0"),)
-    )
-    methods_lib.register_method(spec)
-    try:
-        yield spec
-    finally:
-        methods_lib.unregister_method("flat")
 
 
 def test_a_registered_method_is_a_column_of_the_sweep(runner, tmp_path, flat_method):

@@ -12,7 +12,7 @@ import types
 
 import pytest
 
-from alpmbd import InputError, devices, schedules
+from alpmbd import InputError, devices
 from alpmbd import methods as methods_lib
 from alpmbd.experiments import table1
 from alpmbd.experiments.table1 import paper, sweep
@@ -53,24 +53,6 @@ def _cell(config, task: str, method: str, seed: int, score: float) -> dict:
 
 def _meta() -> dict:
     return {"devices": 1, "platform": "cpu", "cells_run": 0, "cells_reused": 0, "sweep_wall_s": 1.0}
-
-
-@pytest.fixture
-def flat_method():
-    """A dummy registered method (constant std 0.5 under its own name, label and colour); unregistered after."""
-
-    def flat(sigma: float = 0.5, **config):
-        schedule = schedules.make_schedule("constant", sigma=sigma)
-        return methods_lib.Method("flat", schedule, methods_lib.SamplerConfig(**config))
-
-    spec = methods_lib.MethodSpec(
-        "flat", "Flat-Test", flat, "tab:green", (methods_lib.MethodParam("sigma", 0.5, "constant std > 0"),)
-    )
-    methods_lib.register_method(spec)
-    try:
-        yield spec
-    finally:
-        methods_lib.unregister_method("flat")
 
 
 def test_rows_labels_choices_and_temperatures_come_from_the_task_specs():
