@@ -3,7 +3,9 @@
 Prints one JSON object with
 * environment steps per second of a PPO iteration (rollout of ``num_envs`` x ``num_steps``
   MPC solves with sampled ``T`` + the whole update, one compiled call), median over
-  iterations after compile, for the training config's default sizes;
+  iterations after compile, for the training config's default sizes: on the distribution
+  of generated tracks (the default, a new track per episode) and on the fixed S track
+  (baseline, same process), and their ratio;
 * the policy forward pass alone (observation -> ``(T, sigma_max)``), one LP-MBD control
   step at ``T = 17`` (baseline, same process; the public call, which also checks its
   inputs in Python, and the compiled call alone), and one ALP-MBD step (policy + solve in
@@ -11,19 +13,24 @@ Prints one JSON object with
   the overhead differs), and the overhead as a fraction of the LP-MBD step.
 
     python benchmarks/train.py [--iterations 6] [--repeats 200]
+
+(``--iterations`` is per track setting; the two settings alternate, so drift hits both.)
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
+import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
 from common import median_ms  # noqa: E402
 
 from alpmbd import mpc  # noqa: E402
@@ -33,12 +40,11 @@ from alpmbd.experiments import train_scheduler as ts  # noqa: E402
 from alpmbd.schedules import LPSchedule  # noqa: E402
 
 
-def _fixed_T_params(policy, params, T: int, sigma_max: float):
-    """Parameters whose most likely action is ``(T, sigma_max)`` everywhere (for a fair timing)."""
+def _fixed_T_params(policy, params, T: int):
+    """Parameters whose most likely action is ``(T, sigma_init)`` everywhere (for a fair timing)."""
     actor = jax.tree_util.tree_map(jnp.zeros_like, params["actor"])
     logits_bias = jnp.full((policy.space.num_T,), -10.0).at[T - policy.space.T_min].set(10.0)
-    actor["logits"]["bias"] = logits_bias
-    actor["mean"]["bias"] = jnp.asarray([sigma_max]) - jnp.asarray(policy.space.init_mean())  # net adds init_mean
+    actor["logits"]["bias"] = logits_bias  # the mean head's bias stays 0: the net adds init_mean, i.e. sigma_init
     actor["log_std"] = params["actor"]["log_std"]
     return {"actor": actor, "critic": params["critic"]}
 
@@ -50,22 +56,30 @@ def main() -> None:
     args = parser.parse_args()
 
     config = ts.TrainConfig()
-    env, policy = config.build()
-    state = ppo.init_state(env, policy, config.ppo)
-    iteration = jax.jit(ppo.make_iteration(env, policy, config.ppo))
-
-    def one():
-        nonlocal state
-        state, m = iteration(state)
+    settings = {"random": config, "s": dataclasses.replace(config, track="s")}
+    runs = {}
+    for name, cfg in settings.items():
+        env_i, policy_i = cfg.build()
+        iteration = jax.jit(ppo.make_iteration(env_i, policy_i, cfg.ppo))
+        state_i = ppo.init_state(env_i, policy_i, cfg.ppo)
+        state_i, m = iteration(state_i)  # compile
         jax.block_until_ready(m)
-
-    it_stats = median_ms(one, args.iterations, warmup=1)
+        runs[name] = {"iteration": iteration, "state": state_i, "times": []}
+    for _ in range(args.iterations):
+        for run in runs.values():
+            t0 = time.perf_counter()
+            run["state"], m = run["iteration"](run["state"])
+            jax.block_until_ready(m)
+            run["times"].append(time.perf_counter() - t0)
     steps = config.ppo.steps_per_iteration
+    median_s = {name: float(np.median(run["times"])) for name, run in runs.items()}
+    env, policy = config.build()
+    state = runs["random"]["state"]
 
     task = env.task
     mpc_config = env.mpc_config
     controller = mpc.Controller(task, mpc_config)
-    params = _fixed_T_params(policy, state.params, 17, 1.8)
+    params = _fixed_T_params(policy, state.params, 17)
     adaptive = AdaptiveController(task, mpc_config, policy, params)
     s0, plan = task.reset(), controller.initial_plan()
     key = jax.random.key(0)
@@ -87,9 +101,19 @@ def main() -> None:
                     "num_envs": config.ppo.num_envs,
                     "num_steps": config.ppo.num_steps,
                     "steps_per_iteration": steps,
-                    "iteration_median_ms": it_stats["median_ms"],
-                    "env_steps_per_s": steps / (it_stats["median_ms"] / 1e3),
                     "iterations_timed": args.iterations,
+                    "random_tracks": {
+                        "train_tracks": config.train_tracks,
+                        "iteration_median_ms": 1e3 * median_s["random"],
+                        "env_steps_per_s": steps / median_s["random"],
+                    },
+                    "s_track": {
+                        "iteration_median_ms": 1e3 * median_s["s"],
+                        "env_steps_per_s": steps / median_s["s"],
+                    },
+                    "random_over_s_steps_per_s": median_s["s"] / median_s["random"],
+                    "note": "the sampled T differs between the two settings' iterations, so the ratio "
+                    "also reflects the (random) policies' T",
                 },
                 "control_step": {
                     "T": int(chosen[0]),

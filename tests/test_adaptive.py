@@ -60,7 +60,7 @@ def test_joint_log_prob_is_the_sum_and_sampling_matches_the_distribution():
 
 # -- action spaces ------------------------------------------------------------------------
 def test_alp_space_maps_and_counts_clipping():
-    space = ALPSpace(T_min=3, T_max=20, sigma_low=0.1, sigma_high=2.5)
+    space = ALPSpace(T_min=3, T_max=20, sigma_low=0.1, sigma_high=2.5, sigma_param="clip")
     T, sched, clipped = space.to_schedule(D.ScheduleAction(jnp.int32(4), jnp.asarray([1.2])))
     assert int(T) == 7 and isinstance(sched, LPSchedule) and float(sched.sigma_max) == pytest.approx(1.2)
     assert int(clipped) == 0
@@ -92,7 +92,7 @@ def test_bad_space_fails_with_one_sentence(kwargs, word):
 
 
 def test_initial_policy_is_near_uniform_T_and_the_default_sigma():
-    space = ALPSpace()
+    space = ALPSpace(sigma_param="clip")  # z is sigma_max itself; the squash: tests/test_squash.py
     policy = SchedulerPolicy(space, PolicyConfig.for_task(vehicle.make_task("s")))
     params = policy.init(jax.random.PRNGKey(0))
     d = policy.dist(params, jnp.asarray([0.3, -0.1, 0.2, 8.0, 1.0]))
@@ -192,6 +192,7 @@ def test_tiny_ppo_improves_the_augmented_return():
 def _tiny_train_config(**kw) -> ts.TrainConfig:
     base = dict(
         T_max=6,
+        train_tracks=4,
         num_samples=16,
         horizon=10,
         hidden=(8,),
@@ -331,7 +332,9 @@ def test_train_run_is_the_training_command_and_its_options(tmp_path):
     assert args == {
         "command": "train",
         "scheduler": "alp",
-        "track": "s",
+        "track": "random",
+        "train_tracks": None,
+        "observation": "paper",
         "steps": None,
         "w_T": None,
         "envs": None,
@@ -341,3 +344,61 @@ def test_train_run_is_the_training_command_and_its_options(tmp_path):
         "quiet": False,
         "out": None,
     }
+
+
+# -- the squashed sigma_max (ALPSpace(sigma_param="squash")) and the legacy clip ----------
+def test_shipped_policy_loads_as_clip_with_unchanged_actions_and_squash_round_trips(tmp_path):
+    policy, params, meta = policy_io.load_policy("alpmbd/policies/alp-s", expect_kind="alp")
+    assert "sigma_param" not in meta["space"]  # written before the squash existed
+    assert policy.space.sigma_param == "clip" and policy.space == ALPSpace(sigma_param="clip")
+    obs = jnp.asarray([[0.0, 0.0, 0.0, 10.0, 10.0], [0.3, -0.1, 0.2, 2.0, 0.5], [-1.0, 0.4, -0.8, 0.5, -0.2]])
+    d = policy.dist(params, obs)
+    for action in (D.mode(d), D.sample(jax.random.key(0), d._replace(log_std=d.log_std + 1.0))):
+        T, schedule, clipped = jax.vmap(policy.space.to_schedule)(action)
+        z = action.z  # the pre-squash mapping, bit for bit
+        np.testing.assert_array_equal(np.asarray(schedule.sigma_max), np.asarray(jnp.clip(z, 0.05, 3.0)[:, 0]))
+        np.testing.assert_array_equal(np.asarray(clipped), np.asarray(((z < 0.05) | (z > 3.0))[:, 0]))
+        np.testing.assert_array_equal(np.asarray(T), 2 + np.asarray(action.t_index))
+    legacy = {k: v for k, v in policy_io.space_to_dict(ALPSpace()).items() if k != "sigma_param"}
+    assert policy_io.space_from_dict(legacy).sigma_param == "clip"
+    assert policy_io.space_from_dict(policy_io.space_to_dict(AVPSpace(T_max=9))) == AVPSpace(T_max=9)
+    squashed = SchedulerPolicy(ALPSpace(T_max=12), PolicyConfig(hidden=(8,), obs_scale=vehicle.OBSERVATION_SCALE))
+    policy_io.save_policy(tmp_path / "p", squashed, squashed.init(jax.random.PRNGKey(1)), {"seed": 1})
+    assert checkpoint.load_json(tmp_path / "p" / "policy.json")["space"]["sigma_param"] == "squash"
+    back, _, _ = policy_io.load_policy(tmp_path / "p")
+    assert back == squashed and back.space.sigma_param == "squash"
+    with pytest.raises(InputError, match="sigma_param must be one of squash, clip; got 'box'"):
+        policy_io.space_from_dict({**legacy, "kind": "alp", "sigma_param": "box"})
+
+
+def test_tiny_ppo_with_the_squash_clips_nothing_and_its_bonus_is_the_applied_entropy():
+    from alpmbd.tasks.point_gate import PointGateTask
+
+    task = PointGateTask()
+    space = ALPSpace(T_min=2, T_max=6, sigma_init=1.0, sigma_init_std=3.0)  # wide in z: tanh saturates
+    env = SchedulerEnv(task, mpc.MPCConfig(horizon=5, sampler=sampler.SamplerConfig(num_samples=8)), space)
+    policy = SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(8,)))
+    config = ppo.PPOConfig(num_envs=4, num_steps=8, iterations=2, minibatches=2, epochs=1)
+    state = jax.jit(lambda: ppo.init_state(env, policy, config))()  # one compile beats eager dispatch
+    iteration = jax.jit(ppo.make_iteration(env, policy, config))
+    for _ in range(config.iterations):
+        state, m = iteration(state)
+        assert int(m.num_clipped) == 0
+        assert 0.05 <= float(m.sigma_max) <= 3.0 and 2.0 <= float(m.T) <= 6.0
+        assert all(np.isfinite(float(x)) for x in (m.policy_loss, m.value_loss, m.entropy, m.approx_kl))
+    # PPO's entropy is the space's (categorical + entropy of the applied sigma), not that of z
+    obs = jax.random.normal(jax.random.key(1), (4, 5))
+    d = policy.dist(state.params, obs)
+    action = D.sample(jax.random.key(2), d)
+    batch = ppo._Batch(
+        obs,
+        jnp.zeros((4, policy.config.critic_extra_dim)),
+        action,
+        D.log_prob(d, action),
+        jnp.zeros(4),
+        jnp.arange(4.0),
+        jnp.zeros(4),
+    )
+    _, (_, _, ent, kl) = ppo.ppo_loss(policy, config, state.params, batch)
+    assert float(ent) == pytest.approx(float(jnp.mean(space.entropy(d))), rel=1e-6)
+    assert abs(float(ent) - float(jnp.mean(D.entropy(d)))) > 0.5 and abs(float(kl)) < 1e-6

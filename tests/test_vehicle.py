@@ -143,7 +143,10 @@ def test_blown_up_state_ends_the_episode_as_nonfinite():
 @pytest.mark.parametrize(
     "make, message",
     [
-        (lambda: vehicle.make_task("moon"), "track must be one of s, oval, eight; got 'moon'"),
+        (
+            lambda: vehicle.make_task("moon"),
+            "track must be one of s, oval, eight or a path ending in .json; got 'moon'",
+        ),
         (lambda: vehicle.VehicleParams(dt=0.0), "dt must be finite and > 0, got 0"),
         (lambda: vehicle.VehicleParams(accel_bounds=(1.0, -1.0)), "accel_bounds need low < high"),
         (lambda: TASK.reset(jnp.asarray([500.0, 0.0, 0.0, 1.0])), "initial pose [500.0, 0.0, 0.0, 1.0] is off the map"),

@@ -21,17 +21,24 @@ from alpmbd.validation import InputError
 FORMAT_VERSION = 1
 
 
+LEGACY_ALP_SIGMA_PARAM = "clip"
+"""``sigma_param`` of an ``alp`` space saved without one: files written before the squash
+existed (``alpmbd/policies/alp-s`` among them) were trained with the clipped ``sigma_max``."""
+
+
 def space_to_dict(space: Space) -> dict:
-    """``{"kind": "alp"|"avp", ...fields}``."""
+    """``{"kind": "alp"|"avp", ...fields}`` (an ``alp`` space records its ``sigma_param``)."""
     return {"kind": space.kind, **dataclasses.asdict(space)}
 
 
 def space_from_dict(payload: dict) -> Space:
-    """Inverse of :func:`space_to_dict`."""
+    """Inverse of :func:`space_to_dict`; an ``alp`` payload without ``sigma_param`` loads as ``"clip"``."""
     payload = dict(payload)
     kind = payload.pop("kind", None)
     if kind not in SPACES:
         raise InputError(f"unknown scheduler kind {kind!r} in policy file; allowed: alp, avp.")
+    if kind == "alp":
+        payload.setdefault("sigma_param", LEGACY_ALP_SIGMA_PARAM)
     return SPACES[kind](**payload)
 
 

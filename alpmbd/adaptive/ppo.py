@@ -176,7 +176,12 @@ def gae(rewards: Array, values: Array, dones: Array, last_value: Array, gamma: f
 
 
 def ppo_loss(policy: SchedulerPolicy, config: PPOConfig, params: Any, batch: _Batch):
-    """Clipped surrogate + value loss - entropy bonus; returns ``(loss, (pl, vl, ent, kl))``."""
+    """Clipped surrogate + value loss - entropy bonus; returns ``(loss, (pl, vl, ent, kl))``.
+
+    The ratio uses the density of the sampled ``z``; the bonus the space's entropy
+    (:meth:`~alpmbd.adaptive.spaces.ALPSpace.entropy`: of the applied ``sigma_max`` under
+    the squash), so ``ent`` is in the applied parameters' units.
+    """
     d = policy.dist(params, batch.obs)
     logp = dist_lib.log_prob(d, batch.action)
     ratio = jnp.exp(logp - batch.log_prob)
@@ -185,7 +190,7 @@ def ppo_loss(policy: SchedulerPolicy, config: PPOConfig, params: Any, batch: _Ba
     value = policy.value(params, batch.obs, batch.critic_in)
     v_clipped = batch.value + jnp.clip(value - batch.value, -config.clip_eps, config.clip_eps)
     vl = 0.5 * jnp.mean(jnp.maximum((value - batch.target) ** 2, (v_clipped - batch.target) ** 2))
-    ent = jnp.mean(dist_lib.entropy(d))
+    ent = jnp.mean(policy.space.entropy(d))
     kl = jnp.mean((ratio - 1.0) - (logp - batch.log_prob))
     return pl + config.vf_coef * vl - config.ent_coef * ent, (pl, vl, ent, kl)
 

@@ -96,9 +96,14 @@ class Numerics2DConfig:
         validation.check_int_at_least("seed", self.seed, 0)
 
     def space(self, kind: str) -> Space:
-        """The action space of ``kind`` (``alp``/``avp``) with this config's ``T`` range."""
+        """The action space of ``kind`` (``alp``/``avp``) with this config's ``T`` range.
+
+        ALP keeps the paper's clipped Gaussian over ``sigma_max`` (``sigma_param="clip"``) in
+        this small REINFORCE study, so its ``mean``/``log_std`` are in ``sigma_max`` units.
+        """
         validation.check_choice("method", kind, METHODS)
-        return make_space(kind, T_min=self.T_min, T_max=self.T_max)
+        extra = {"sigma_param": "clip"} if kind == "alp" else {}
+        return make_space(kind, T_min=self.T_min, T_max=self.T_max, **extra)
 
     @property
     def history_rows(self) -> int:

@@ -3,6 +3,7 @@
 A run folder holds::
 
     config.json       the full TrainConfig (what ``--resume`` rebuilds everything from)
+    provenance.json   code revision and library versions of every start/resume of the run
     checkpoint.npz    the whole TrainState (params, optimizer, environments, key, iteration)
     curve.csv/.png    the learning curve, one row per iteration
     policy.npz/.json  the latest policy alone (what ``table2``/the demo load)
@@ -26,19 +27,20 @@ from typing import Any
 import jax
 import numpy as np
 
-from alpmbd import io, mpc, sampler, validation
+from alpmbd import io, mpc, provenance, sampler, validation
 from alpmbd.adaptive import checkpoint, policy_io, ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import SPACE_LABELS, Space, make_space, space_kinds
 from alpmbd.experiments import common
-from alpmbd.tasks import tracks as tracks_lib
-from alpmbd.tasks import vehicle
+from alpmbd.tasks import track_gen, track_io, vehicle
 
 METRIC_COLUMNS = tuple("collisions" if f == "task_metrics_sum" else f for f in ppo.IterationMetrics._fields)
 """Curve columns of :class:`~alpmbd.adaptive.ppo.IterationMetrics`; the task's metrics enter as the
 vehicle's collision count (``task_metrics_sum.collision``)."""
 CURVE_FIELDS = ("iteration", "env_steps", "wall_s") + METRIC_COLUMNS
+RANDOM_TRACKS = "random"
+"""The ``track`` value that trains on the distribution of generated tracks."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +50,15 @@ class TrainConfig:
     Attributes:
       scheduler: a registered scheduler space (:func:`alpmbd.adaptive.spaces.space_kinds`):
         ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
-      track: training track (``s``).
+      track: ``random`` (default): every episode drives a track drawn from a bank of
+        ``train_tracks`` generated training tracks (:func:`alpmbd.tasks.track_gen.training_bank`,
+        seeds disjoint from the held-out test set); or one fixed track, a registered name
+        (``s``, ``oval``, ``eight``) or a ``.json`` track file.
+      train_tracks: size of the bank of generated tracks (with ``track = random``), >= 1.
+      sigma_param: ALP's ``sigma_max`` parameterization, ``squash`` (a bijection onto its range,
+        no clipping) or ``clip`` (the clipped Gaussian of runs made before it existed).
+      observation: what the scheduler sees, ``paper`` (the paper's 5 inputs) or ``preview``
+        (:meth:`alpmbd.tasks.vehicle.VehicleTask.observation`).
       w_T: compute-penalty weight of ``r - w_T T / T_max``, >= 0.
       T_min, T_max: range of ``T``.
       start_lateral: training starts shifted sideways by up to this many metres.
@@ -65,7 +75,10 @@ class TrainConfig:
     """
 
     scheduler: str = "alp"
-    track: str = "s"
+    track: str = "random"
+    train_tracks: int = 2048
+    observation: str = "paper"
+    sigma_param: str = "squash"
     w_T: float = 0.02
     T_min: int = 2
     T_max: int = 30
@@ -82,18 +95,22 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         validation.check_choice("scheduler", self.scheduler, space_kinds())
-        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        if self.track != RANDOM_TRACKS:
+            track_io.resolve_track(self.track)  # one sentence for an unknown name or a malformed file
+        validation.check_int_at_least("train_tracks", self.train_tracks, 1)
+        validation.check_choice("observation", self.observation, vehicle.OBSERVATIONS)
         validation.check_int_at_least("num_samples", self.num_samples, 1)
         validation.check_int_at_least("checkpoint_every", self.checkpoint_every, 1)
         if not self.w_T >= 0:
             raise validation.InputError(f"w_T must be >= 0, got {self.w_T}.")
         self.space()  # range checks of T_min/T_max
         self.start_distribution()
-        PolicyConfig(hidden=tuple(self.hidden), obs_scale=vehicle.OBSERVATION_SCALE)  # checks the widths
+        PolicyConfig(hidden=tuple(self.hidden), obs_scale=vehicle.PAPER_SCALE)  # checks the widths
 
     def space(self) -> Space:
         """The action space this run learns over."""
-        return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max)
+        extra = {"sigma_param": self.sigma_param} if self.scheduler == "alp" else {}
+        return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max, **extra)
 
     def start_distribution(self) -> vehicle.StartDistribution:
         """Where training episodes start."""
@@ -102,8 +119,13 @@ class TrainConfig:
         )
 
     def task(self) -> vehicle.VehicleTask:
-        """The training task: the vehicle on :attr:`track`, starting from :meth:`start_distribution`."""
-        return vehicle.make_task(self.track, start_distribution=self.start_distribution())
+        """The training task: the vehicle on :attr:`track` (or the bank), starting from :meth:`start_distribution`."""
+        if self.track == RANDOM_TRACKS:
+            bank = track_gen.training_bank(self.train_tracks)
+            return vehicle.make_task(
+                bank[0], start_distribution=self.start_distribution(), observation=self.observation, train_tracks=bank
+            )
+        return vehicle.make_task(self.track, start_distribution=self.start_distribution(), observation=self.observation)
 
     def policy_config(self) -> PolicyConfig:
         """The networks' config (the vehicle's observation scale and critic features)."""
@@ -126,6 +148,7 @@ class TrainConfig:
     def from_dict(cls, payload: dict) -> TrainConfig:
         """Inverse of :meth:`to_dict` (unknown keys are an error)."""
         payload = dict(payload)
+        payload.setdefault("sigma_param", "clip")  # configs written before the squash existed clipped
         try:
             ppo_cfg = ppo.PPOConfig(**payload.pop("ppo", {}))
             if "hidden" in payload:
@@ -195,8 +218,14 @@ def plot_curve(rows: list[dict], path: Path, title: str) -> None:
     common.save_figure(fig, path)
 
 
-def _save(out: Path, config: TrainConfig, policy: SchedulerPolicy, state: ppo.TrainState, rows: list[dict]) -> None:
-    """Curve, policy and checkpoint, each atomic; the checkpoint last (resume trusts it)."""
+def _save(
+    out: Path, config: TrainConfig, policy: SchedulerPolicy, state: ppo.TrainState, rows: list[dict], origin: dict
+) -> None:
+    """Curve, policy and checkpoint, each atomic; the checkpoint last (resume trusts it).
+
+    ``origin``: the code revision and library versions of the process training now
+    (:func:`_origin`), recorded in ``policy.json``.
+    """
     iteration = int(state.iteration)
     _write_curve(out / "curve.csv", rows[:iteration])
     meta = {
@@ -204,9 +233,27 @@ def _save(out: Path, config: TrainConfig, policy: SchedulerPolicy, state: ppo.Tr
         "seed": config.ppo.seed,
         "iteration": iteration,
         "env_steps": iteration * config.ppo.steps_per_iteration,
+        "observation": config.observation,
+        **origin,
     }
     policy_io.save_policy(out, policy, state.params, meta)
     checkpoint.save_pytree(out / "checkpoint.npz", state)
+
+
+def _origin(out: Path, iteration: int) -> dict:
+    """The code revision and library versions of this process, read once when it starts (or resumes) training.
+
+    Each start appends ``{"from_iteration", "code_revision", "library_versions"}`` to
+    ``out/provenance.json``, so a run resumed under other code says so.
+    """
+    origin = {"code_revision": provenance.code_revision(), "library_versions": provenance.library_versions()}
+    path = out / "provenance.json"
+    segments = checkpoint.load_json(path) if path.is_file() else []
+    segments = [seg for seg in segments if seg["from_iteration"] < iteration] + [
+        {"from_iteration": iteration, **origin}
+    ]
+    checkpoint.save_json(path, segments)
+    return origin
 
 
 def train(
@@ -262,6 +309,7 @@ def train(
             raise validation.InputError(f"{out} already holds a training run; use --resume {out} or another --out.")
         out.mkdir(parents=True, exist_ok=True)
         checkpoint.save_json(out / "config.json", config.to_dict())
+    origin = _origin(out, int(state.iteration))
     total = config.ppo.iterations if stop_after is None else min(stop_after, config.ppo.iterations)
     start_wall = time.perf_counter() - (rows[-1]["wall_s"] if rows else 0.0)
     done_since_save = 0
@@ -286,17 +334,18 @@ def train(
             )
             bar.update(1)
             if done_since_save >= config.checkpoint_every:
-                _save(out, config, policy, state, rows)
+                _save(out, config, policy, state, rows, origin)
                 done_since_save = 0
     except KeyboardInterrupt:
         if done_since_save:
-            _save(out, config, policy, state, rows)
+            _save(out, config, policy, state, rows, origin)
         bar.close()
         raise
     bar.close()
     if done_since_save or not (out / "checkpoint.npz").exists():
-        _save(out, config, policy, state, rows)
-    plot_curve(rows, out / "curve.png", f"{SPACE_LABELS[config.scheduler]} PPO on track '{config.track}'")
+        _save(out, config, policy, state, rows, origin)
+    where = f"{config.train_tracks} generated tracks" if config.track == RANDOM_TRACKS else f"track '{config.track}'"
+    plot_curve(rows, out / "curve.png", f"{SPACE_LABELS[config.scheduler]} PPO ({config.observation}) on {where}")
     return state, rows
 
 
@@ -371,6 +420,8 @@ def _cmd(args: argparse.Namespace) -> int:
         config = TrainConfig(
             scheduler=args.scheduler,
             track=args.track,
+            observation=args.observation,
+            train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
             w_T=base.w_T if args.w_T is None else args.w_T,
             ppo=dataclasses.replace(base.ppo, **ppo_fields),
         )
@@ -385,7 +436,15 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd train`` (scheduler, track, steps, ``w_T``, PPO sizes, seed, ``--resume``, ``--out``)."""
     p = subparsers.add_parser("train", help="train the ALP/AVP scheduler with PPO on the vehicle task")
     p.add_argument("--scheduler", default="alp", help=f"{' or '.join(space_kinds())} [alp]")
-    p.add_argument("--track", default="s", help="training track [s]")
+    p.add_argument(
+        "--track",
+        default=RANDOM_TRACKS,
+        help="random (a new generated track per episode), s, oval, eight or FILE.json [random]",
+    )
+    p.add_argument(
+        "--train-tracks", dest="train_tracks", type=int, default=None, help="generated tracks in the bank [2048]"
+    )
+    p.add_argument("--observation", default="paper", help=f"{' or '.join(vehicle.OBSERVATIONS)} [paper]")
     steps_help = "total environment steps (sets the iterations; with --resume, raises them)"
     p.add_argument("--steps", type=int, default=None, help=steps_help)
     p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")

@@ -42,6 +42,7 @@ NumPy generator seeded from the JAX key: the same key always gives the same trac
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -383,3 +384,18 @@ def test_tracks(config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track
 
 
 test_tracks.__test__ = False  # not a pytest test, even when imported into a test module
+
+
+@functools.lru_cache(maxsize=4)
+def training_bank(count: int, config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track, ...]:
+    """The first ``count`` training tracks, seeds ``0 .. count - 1`` (a fixed bank; training draws one per episode).
+
+    Cached: generating a track takes a few milliseconds on the host.
+    """
+    low, high = TRAINING_SEED_RANGE
+    validation.check_int_at_least("train_tracks", count, 1)
+    if count > high - low:
+        raise validation.InputError(
+            f"train_tracks must be at most {high - low} (the training seed range), got {count}."
+        )
+    return tuple(track_from_seed(s, config) for s in range(low, low + count))

@@ -158,6 +158,10 @@ def resolve_track(spec: str | Path) -> tracks.Track:
 class TrackData(NamedTuple):
     """One track as fixed-size arrays (add a leading axis with :func:`stack_tracks`).
 
+    :func:`track_data` and :func:`stack_tracks` return host (NumPy) arrays, so they can be
+    built (and cached) inside a ``jit`` trace; every ``jnp`` function accepts them, and a
+    traced :class:`TrackData` (a batch under ``vmap``, a state's field) holds JAX arrays.
+
     Attributes:
       pieces: :class:`~alpmbd.tasks.tracks.Pieces`, each ``(P,)`` float32; the first
         ``num_pieces`` are the track's (segments, then the straight past the goal), the rest
@@ -197,12 +201,12 @@ def track_data(track: tracks.Track, max_pieces: int, max_obstacles: int, extensi
         raise validation.InputError(
             f"track {track.name!r} has {M} obstacles, more than max_obstacles = {max_obstacles}."
         )
-    real = track.pieces(extension)
+    real = track.piece_table(extension)
     pad = max_pieces - K
     total = np.float32(real.s0[-1] + real.length[-1])
     fill = {"x0": FAR, "y0": FAR, "th0": 0.0, "length": 0.0, "kappa": 0.0, "s0": total}
     pieces = tracks.Pieces(
-        **{f: jnp.concatenate([getattr(real, f), jnp.full((pad,), v, jnp.float32)]) for f, v in fill.items()}
+        **{f: np.concatenate([getattr(real, f), np.full((pad,), v, np.float32)]) for f, v in fill.items()}
     )
     obstacles = np.zeros((max_obstacles, 5), np.float32)
     obstacles[:, :2] = FAR
@@ -210,12 +214,12 @@ def track_data(track: tracks.Track, max_pieces: int, max_obstacles: int, extensi
         obstacles[i] = o.as_array()
     return TrackData(
         pieces=pieces,
-        piece_mask=jnp.arange(max_pieces) < K,
-        num_pieces=jnp.int32(K),
-        obstacles=jnp.asarray(obstacles),
-        obstacle_mask=jnp.arange(max_obstacles) < M,
-        start=jnp.asarray(track.start, jnp.float32),
-        length=jnp.float32(track.length),
+        piece_mask=np.arange(max_pieces) < K,
+        num_pieces=np.int32(K),
+        obstacles=obstacles,
+        obstacle_mask=np.arange(max_obstacles) < M,
+        start=np.asarray(track.start, np.float32),
+        length=np.float32(track.length),
     )
 
 
@@ -240,4 +244,4 @@ def stack_tracks(
     if max_obstacles is None:
         max_obstacles = max(len(t.obstacles) for t in track_list)
     datas = [track_data(t, max_pieces, max_obstacles) for t in track_list]
-    return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *datas)
+    return jax.tree_util.tree_map(lambda *xs: np.stack(xs), *datas)

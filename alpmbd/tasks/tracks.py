@@ -79,6 +79,10 @@ class Track:
         A straight piece of ``extension`` metres continues the path past its goal, so that
         a planning horizon reaching beyond the goal keeps a reference to follow.
         """
+        return Pieces(*(jnp.asarray(c) for c in self.piece_table(extension)))
+
+    def piece_table(self, extension: float = 50.0) -> Pieces:
+        """:meth:`pieces` as host (NumPy float32) arrays: the same numbers, safe to build inside a ``jit`` trace."""
         x, y, th = (float(v) for v in self.start)
         s = 0.0
         rows = []
@@ -86,8 +90,7 @@ class Track:
             rows.append((x, y, th, L, k, s))
             x, y, th = _advance(x, y, th, L, k)
             s += L
-        cols = np.asarray(rows, np.float64).T.astype(np.float32)
-        return Pieces(*(jnp.asarray(c) for c in cols))
+        return Pieces(*np.asarray(rows, np.float64).T.astype(np.float32))
 
     def goal(self) -> tuple[float, float, float]:
         """End pose ``(x, y, yaw)`` of the path."""
@@ -199,7 +202,7 @@ def project(pieces: Pieces, point: Array, first: Array | int, window: int) -> Pr
     window = min(window, K)
     first = jnp.clip(jnp.asarray(first, jnp.int32), 0, K - window)
     idx = first + jnp.arange(window)
-    sel = jax.tree_util.tree_map(lambda a: a[idx], pieces)
+    sel = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[idx], pieces)
     px, py = point[..., 0][..., None], point[..., 1][..., None]
     dist2, lat, head, s_loc = _project_piece(px, py, sel.x0, sel.y0, sel.th0, sel.length, sel.kappa)
     best = jnp.argmin(dist2, axis=-1)
@@ -237,7 +240,9 @@ def piece_frames(pieces: Pieces, first: Array | int, window: int) -> list[PieceF
     first = jnp.clip(jnp.asarray(first, jnp.int32), 0, K - window)
     frames = []
     for i in range(window):
-        x0, y0, th0, L, k = (a[first + i] for a in (pieces.x0, pieces.y0, pieces.th0, pieces.length, pieces.kappa))
+        x0, y0, th0, L, k = (
+            jnp.asarray(a)[first + i] for a in (pieces.x0, pieces.y0, pieces.th0, pieces.length, pieces.kappa)
+        )
         straight = jnp.abs(k) < 1e-9
         safe_k = jnp.where(straight, 1.0, k)
         th1 = th0 + k * L

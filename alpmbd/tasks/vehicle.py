@@ -16,14 +16,18 @@ summed reward. A horizon is rolled out in closed form with cumulative sums (no s
 loop over the ``H`` steps), which keeps a whole MPC control step cheap.
 
 All numbers are fixed across methods (:class:`VehicleParams`); the docs list them.
-:class:`VehicleTask` is a :class:`~alpmbd.tasks.base.SchedulableTask`: besides the MPC
-interface it gives the scheduler's observation and its scale, random training starts
-along the track (:class:`StartDistribution`) and the critic's features.
+The track is data inside the state (:class:`~alpmbd.tasks.track_io.TrackData`: padded
+pieces and obstacles with masks), so states on different tracks run side by side under
+one ``jit``/``vmap``. :class:`VehicleTask` is a :class:`~alpmbd.tasks.base.SchedulableTask`:
+besides the MPC interface it gives the scheduler's observation (``paper`` or ``preview``)
+and its scale, random training starts on a track drawn from a bank of training tracks
+(:class:`StartDistribution`) and the critic's features.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -32,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import fastmath, validation
+from alpmbd.tasks import track_io
 from alpmbd.tasks import tracks as tracks_lib
 
 Array = jax.Array
@@ -120,6 +125,9 @@ class VehicleState(NamedTuple):
       done: reached the goal or the step limit.
       reached_goal: reached the goal.
       nonfinite: a state became non-finite (the episode is invalid).
+      track: the track driven, as fixed-size arrays (:class:`~alpmbd.tasks.track_io.TrackData`);
+        reward, observation and step limit read it, so states on different tracks batch.
+      max_steps: this episode's step limit (int32), from the track's length.
     """
 
     pose: Array
@@ -129,10 +137,31 @@ class VehicleState(NamedTuple):
     done: Array
     reached_goal: Array
     nonfinite: Array
+    track: track_io.TrackData
+    max_steps: Array
 
 
-OBSERVATION_SCALE = (1.0, 0.5, 1.0, 10.0, 10.0)
-"""Scales of the observation ``(d_lat [m], d_th [rad], d_vel [m/s], dx_obs [m], dy_obs [m])``."""
+OBSERVATIONS = ("paper", "preview")
+"""What the scheduler can see (:meth:`VehicleTask.observation`): the paper's 5 inputs, or a
+preview of the road ahead."""
+
+PAPER_SCALE = (1.0, 0.5, 1.0, 10.0, 10.0)
+"""Scales of the ``paper`` observation ``(d_lat [m], d_th [rad], d_vel [m/s], dx_obs [m], dy_obs [m])``."""
+OBSERVATION_SCALE = PAPER_SCALE
+
+PREVIEW_DISTANCES = (2.0, 5.0, 10.0)
+"""Arc lengths ahead of the vehicle (m) at which the ``preview`` observation reads the reference curvature."""
+
+PREVIEW_SCALE = (1.0, 0.5, 1.0) + (10.0, 2.0, 1.0) * 2 + (0.25,) * len(PREVIEW_DISTANCES) + (3.0,)
+"""Scales of the ``preview`` observation (see :meth:`VehicleTask.observation`)."""
+
+OBSERVATION_SCALES = {"paper": PAPER_SCALE, "preview": PREVIEW_SCALE}
+
+NO_OBSTACLE = (100.0, 0.0, 0.0)
+"""``(dx, dy, half-extent)`` reported for an obstacle slot with no obstacle (m): far ahead, on the path, zero size."""
+
+AHEAD_MIN_DX = -1.0
+"""An obstacle counts as *ahead* while its centre is at most this far behind the vehicle (m, vehicle frame)."""
 
 
 class StepMetrics(NamedTuple):
@@ -166,36 +195,79 @@ def _obb_overlap(cx, cy, c1, s1, hl, hw, obstacle: Array, xp=jnp) -> Array:
     return ~sep
 
 
+@functools.lru_cache(maxsize=8)
+def _stacked(track_list: tuple[tracks_lib.Track, ...], max_pieces: int, max_obstacles: int) -> track_io.TrackData:
+    return track_io.stack_tracks(track_list, max_pieces, max_obstacles)
+
+
+def curvature_at(data: track_io.TrackData, s: Array) -> Array:
+    """Reference curvature (1/m) at arc lengths ``s`` (any shape) of a track; 0 past the goal."""
+    p = jax.tree_util.tree_map(jnp.asarray, data.pieces)
+    on = (p.s0 <= s[..., None]) & data.piece_mask
+    index = jnp.clip(jnp.sum(on, axis=-1) - 1, 0, data.num_pieces - 1)
+    return jnp.where(s < data.length, p.kappa[index], 0.0)
+
+
 @dataclasses.dataclass(frozen=True)
 class VehicleTask:
     """A track plus the fixed vehicle parameters: reset, step, planning reward, observation.
 
+    The track a state drives is data inside the state (:attr:`VehicleState.track`):
+    :meth:`reset` puts :attr:`track` there unless given another, and :meth:`random_start`
+    draws a track from :attr:`train_tracks` when there are any, so one compiled function
+    runs a batch of different tracks.
+
     Attributes:
-      track: the reference path and its obstacles.
+      track: the default track (of :meth:`reset` and, without ``train_tracks``, of
+        :meth:`random_start`).
       params: the task constants.
       start_distribution: where :meth:`random_start` puts training episodes.
+      observation_kind: what :meth:`observation` returns, one of :data:`OBSERVATIONS`.
+      train_tracks: tracks :meth:`random_start` draws from, uniformly, one per episode
+        (empty: always :attr:`track`).
     """
 
     track: tracks_lib.Track
     params: VehicleParams = VehicleParams()
     start_distribution: StartDistribution = StartDistribution()
+    observation_kind: str = "paper"
+    train_tracks: tuple[tracks_lib.Track, ...] = ()
 
     control_dim = 2
-    observation_scale = OBSERVATION_SCALE
+
+    def __post_init__(self) -> None:
+        validation.check_choice("observation", self.observation_kind, OBSERVATIONS)
+
+    @property
+    def observation_scale(self) -> tuple[float, ...]:
+        """Per-component scale of :meth:`observation` (:data:`PAPER_SCALE` or :data:`PREVIEW_SCALE`)."""
+        return OBSERVATION_SCALES[self.observation_kind]
+
+    @property
+    def padding(self) -> tuple[int, int]:
+        """``(max_pieces, max_obstacles)`` of every state's track arrays.
+
+        The largest of :attr:`track` and :attr:`train_tracks`.
+        """
+        every = (self.track, *self.train_tracks)
+        return max(len(t.segments) + 1 for t in every), max(len(t.obstacles) for t in every)
+
+    def track_data(self, track: tracks_lib.Track | None = None) -> track_io.TrackData:
+        """``track`` (default :attr:`track`) as arrays padded to :attr:`padding`."""
+        return track_io.track_data(track or self.track, *self.padding)
+
+    def step_limit(self, length: Array | float) -> Array:
+        """Step limit (int32) of a track ``length`` metres long: ``ceil(max_steps_factor * length / (v_ref dt))``."""
+        p = self.params
+        per_metre = jnp.float32(p.max_steps_factor / (p.v_ref * p.dt))
+        return jnp.ceil(jnp.asarray(length, jnp.float32) * per_metre).astype(jnp.int32)
 
     @property
     def max_steps(self) -> int:
-        """Episode step limit."""
+        """Episode step limit on :attr:`track`."""
         p = self.params
-        return int(np.ceil(p.max_steps_factor * self.track.length / (p.v_ref * p.dt)))
-
-    def _pieces(self) -> tracks_lib.Pieces:
-        return self.track.pieces()
-
-    def _obstacles(self) -> Array:
-        if not self.track.obstacles:
-            return jnp.zeros((0, 5), jnp.float32)
-        return jnp.asarray(np.stack([o.as_array() for o in self.track.obstacles]))
+        per_metre = np.float32(p.max_steps_factor / (p.v_ref * p.dt))
+        return int(np.ceil(np.float32(self.track.length) * per_metre))  # step_limit's float32 arithmetic
 
     # -- controls ------------------------------------------------------------------
     def to_physical(self, u: Array) -> Array:
@@ -205,15 +277,22 @@ class VehicleTask:
         return lo + (jnp.clip(u, -1.0, 1.0) + 1.0) * 0.5 * (hi - lo)
 
     # -- episode -------------------------------------------------------------------
-    def reset(self, pose: Array | None = None) -> VehicleState:
-        """Start at the track's start pose with ``v = v_ref`` (or at ``pose`` ``[x, y, th, v]``)."""
+    def reset(self, pose: Array | None = None, track: track_io.TrackData | None = None) -> VehicleState:
+        """Start on ``track`` (default :attr:`track`) at its start pose and ``v = v_ref``, or at ``pose``.
+
+        ``track`` is a :class:`~alpmbd.tasks.track_io.TrackData` (any padding; a batch of
+        them under ``vmap``); a given ``pose`` is checked against :attr:`track`'s map only
+        when ``track`` is not given.
+        """
+        data = jax.tree_util.tree_map(jnp.asarray, self.track_data() if track is None else track)
         if pose is None:
-            x, y, th = self.track.start
-            pose = jnp.asarray([x, y, th, self.params.v_ref], jnp.float32)
+            pose = jnp.concatenate([data.start, jnp.full((1,), self.params.v_ref, jnp.float32)])
         else:
             pose = jnp.asarray(pose, jnp.float32)
-            self.check_pose(pose)
-        proj = tracks_lib.project(self._pieces(), pose[:2], 0, self.params.window)
+            if track is None:
+                self.check_pose(pose)
+        first = track_io.window_first(data, 0, self.params.window)
+        proj = tracks_lib.project(data.pieces, pose[:2], first, self.params.window)
         return VehicleState(
             pose=pose,
             piece=proj.piece,
@@ -222,10 +301,12 @@ class VehicleTask:
             done=jnp.bool_(False),
             reached_goal=jnp.bool_(False),
             nonfinite=jnp.bool_(False),
+            track=data,
+            max_steps=self.step_limit(data.length),
         )
 
     def check_pose(self, pose: Array) -> None:
-        """Raise :class:`~alpmbd.validation.InputError` for a pose off the map or not finite."""
+        """Raise :class:`~alpmbd.validation.InputError` for a pose off :attr:`track`'s map or not finite."""
         if not validation.is_concrete(pose):
             return
         p = np.asarray(pose, float)
@@ -237,31 +318,37 @@ class VehicleTask:
                 f"and y in [{ymin:.1f}, {ymax:.1f}] (m), all values finite."
             )
 
-    def _reward_terms(self, x, y, th, v, c, sn, frames) -> tuple[Array, Array, Array, Array]:
+    def _reward_terms(self, x, y, th, v, c, sn, frames, obstacles) -> tuple[Array, Array, Array, Array]:
         """Reward and its terms at poses given as arrays of one shape (``c, sn`` = cos/sin ``th``).
 
-        ``frames``: the query window, :func:`alpmbd.tasks.tracks.piece_frames` at the current piece.
+        ``frames``: the query window (:meth:`_frames`); ``obstacles``: ``(M, 5)`` rows.
         """
         p = self.params
         d_lat, d_th = tracks_lib.lateral_and_heading(frames, x, y, c, sn)
-        collision = self._collides(x, y, c, sn)
+        collision = self._collides(x, y, c, sn, obstacles)
         reward = -p.w_lat * d_lat - p.w_yaw * d_th**2 - p.w_v * (v - p.v_ref) ** 2 - p.w_col * collision
         return reward, d_lat, d_th, collision
 
-    def _frames(self, piece: Array) -> list[tracks_lib.PieceFrame]:
-        return tracks_lib.piece_frames(self._pieces(), piece, self.params.window)
+    def _frames(self, state: VehicleState) -> list[tracks_lib.PieceFrame]:
+        first = track_io.window_first(state.track, state.piece, self.params.window)
+        return tracks_lib.piece_frames(state.track.pieces, first, self.params.window)
 
-    def _collides(self, x, y, c, sn) -> Array:
+    def _project(self, state: VehicleState, xy: Array) -> tracks_lib.Projection:
+        first = track_io.window_first(state.track, state.piece, self.params.window)
+        return tracks_lib.project(state.track.pieces, xy, first, self.params.window)
+
+    def _collides(self, x, y, c, sn, obstacles: Array) -> Array:
+        """Padding obstacles (zero size, far away) never overlap, so no mask is needed."""
         hit = jnp.zeros(jnp.shape(x), bool)
-        obstacles = self._obstacles()
         for i in range(obstacles.shape[0]):
             hit = hit | _obb_overlap(x, y, c, sn, self.params.length / 2, self.params.width / 2, obstacles[i])
         return hit
 
-    def collides(self, pose: Array) -> Array:
-        """Footprint of poses ``(..., 4)`` overlaps any obstacle -> bool ``(...)``."""
+    def collides(self, pose: Array, track: track_io.TrackData | None = None) -> Array:
+        """Footprint of poses ``(..., 4)`` overlaps an obstacle of ``track`` (default :attr:`track`): bool ``(...)``."""
+        data = self.track_data() if track is None else track
         th = pose[..., 2]
-        return self._collides(pose[..., 0], pose[..., 1], jnp.cos(th), jnp.sin(th))
+        return self._collides(pose[..., 0], pose[..., 1], jnp.cos(th), jnp.sin(th), data.obstacles)
 
     def step(self, state: VehicleState, u: Array) -> tuple[VehicleState, StepMetrics]:
         """Apply the normalized control ``u`` ``(2,)``; a finished episode stays as it is (reward 0)."""
@@ -269,15 +356,22 @@ class VehicleTask:
         a, w = self.to_physical(u)
         x, y, th, v = state.pose
         pose = jnp.stack([x + v * jnp.cos(th) * p.dt, y + v * jnp.sin(th) * p.dt, th + w * p.dt, v + a * p.dt])
-        proj = tracks_lib.project(self._pieces(), pose[:2], state.piece, p.window)
+        proj = self._project(state, pose[:2])
         reward, d_lat, d_th, collision = self._reward_terms(
-            pose[0], pose[1], pose[2], pose[3], jnp.cos(pose[2]), jnp.sin(pose[2]), self._frames(state.piece)
+            pose[0],
+            pose[1],
+            pose[2],
+            pose[3],
+            jnp.cos(pose[2]),
+            jnp.sin(pose[2]),
+            self._frames(state),
+            state.track.obstacles,
         )
         nonfinite = ~jnp.all(jnp.isfinite(pose))
         t = state.t + 1
-        reached = proj.s >= self.track.length - p.goal_tolerance
-        done = reached | (t >= self.max_steps) | nonfinite
-        new = VehicleState(
+        reached = proj.s >= state.track.length - p.goal_tolerance
+        done = reached | (t >= state.max_steps) | nonfinite
+        new = state._replace(
             pose=pose,
             piece=jnp.maximum(state.piece, proj.piece),
             progress=proj.s,
@@ -329,65 +423,134 @@ class VehicleTask:
     def plan_reward(self, state: VehicleState):
         """The planner's batched reward at ``state``: ``(N, H, 2) -> (N,)`` mean per-step reward."""
 
-        frames = self._frames(state.piece)  # once per solve, outside the sampler's loop
+        frames = self._frames(state)  # once per solve, outside the sampler's loop
+        obstacles = state.track.obstacles
 
         def reward(U: Array) -> Array:
-            r, _, _, _ = self._reward_terms(*self._rollout_arrays(state.pose, U), frames)
+            r, _, _, _ = self._reward_terms(*self._rollout_arrays(state.pose, U), frames, obstacles)
             return jnp.mean(r, axis=-1)
 
         return reward
 
-    def observation(self, state: VehicleState) -> Array:
-        """Scheduler input ``(d_lat, d_th, d_vel, dx_obs, dy_obs)``, shape ``(5,)``.
+    # -- scheduler -----------------------------------------------------------------
+    def _tracking_errors(self, state: VehicleState) -> tuple[Array, Array, Array]:
+        proj = self._project(state, state.pose[:2])
+        d_th = tracks_lib.wrap_angle(state.pose[2] - proj.th_ref)
+        return proj.d_lat, d_th, state.pose[3] - self.params.v_ref
 
-        ``(dx_obs, dy_obs)`` is the nearest obstacle's centre in the vehicle frame (m);
-        far away (100, 0) when the track has none.
+    def _obstacles_in_vehicle_frame(self, state: VehicleState) -> tuple[Array, Array, Array]:
+        """Centres ``(dx, dy)`` (m, vehicle frame) and lateral half-extents (m) of every obstacle row, each ``(M,)``."""
+        x, y, th, _ = state.pose
+        ob = state.track.obstacles
+        c, s = jnp.cos(th), jnp.sin(th)
+        dxw, dyw = ob[:, 0] - x, ob[:, 1] - y
+        dx, dy = c * dxw + s * dyw, -s * dxw + c * dyw
+        rel = ob[:, 4] - th
+        extent = jnp.abs(jnp.sin(rel)) * ob[:, 2] + jnp.abs(jnp.cos(rel)) * ob[:, 3]
+        return dx, dy, extent
+
+    def observation(self, state: VehicleState) -> Array:
+        """The scheduler's input, by :attr:`observation_kind`.
+
+        ``paper`` (5,): ``(d_lat, d_th, d_vel, dx_obs, dy_obs)`` -- tracking errors (m, rad,
+        m/s) and the nearest obstacle's centre in the vehicle frame (m); ``(100, 0)`` on a
+        track without obstacles.
+
+        ``preview`` (13,): ``(d_lat, d_th, d_vel)``, then for the two nearest obstacles
+        *ahead* (centre at most 1 m behind the vehicle; nearest first) ``(dx, dy, e)`` --
+        centre in the vehicle frame and the half-extent across the vehicle's heading (m),
+        :data:`NO_OBSTACLE` for an empty slot -- then the reference curvature (1/m) at
+        :data:`PREVIEW_DISTANCES` metres ahead of the vehicle's progress, and the speed (m/s).
         """
-        proj = tracks_lib.project(self._pieces(), state.pose[:2], state.piece, self.params.window)
-        x, y, th, v = state.pose
-        obstacles = self._obstacles()
-        if obstacles.shape[0]:
-            dxw, dyw = obstacles[:, 0] - x, obstacles[:, 1] - y
-            nearest = jnp.argmin(dxw**2 + dyw**2)
-            dxw, dyw = dxw[nearest], dyw[nearest]
-            dx = jnp.cos(th) * dxw + jnp.sin(th) * dyw
-            dy = -jnp.sin(th) * dxw + jnp.cos(th) * dyw
-        else:
-            dx, dy = jnp.float32(100.0), jnp.float32(0.0)
-        d_th = tracks_lib.wrap_angle(th - proj.th_ref)
-        return jnp.stack([proj.d_lat, d_th, v - self.params.v_ref, dx, dy])
+        d_lat, d_th, d_vel = self._tracking_errors(state)
+        dx, dy, extent = self._obstacles_in_vehicle_frame(state)
+        mask = state.track.obstacle_mask
+        if self.observation_kind == "paper":
+            if dx.shape[0] == 0:
+                return jnp.stack([d_lat, d_th, d_vel, jnp.float32(100.0), jnp.float32(0.0)])
+            d2 = jnp.where(mask, dx**2 + dy**2, jnp.inf)
+            nearest = jnp.argmin(d2)
+            any_real = jnp.any(mask)
+            ox = jnp.where(any_real, dx[nearest], 100.0)
+            oy = jnp.where(any_real, dy[nearest], 0.0)
+            return jnp.stack([d_lat, d_th, d_vel, ox, oy])
+        slots = []
+        if dx.shape[0]:
+            d2 = jnp.where(mask & (dx >= AHEAD_MIN_DX), dx**2 + dy**2, jnp.inf)
+            order = jnp.argsort(d2)
+        for k in range(2):
+            if k < dx.shape[0]:
+                i = order[k]
+                present = jnp.isfinite(d2[i])
+                slots += [jnp.where(present, v[i], far) for v, far in zip((dx, dy, extent), NO_OBSTACLE, strict=True)]
+            else:
+                slots += [jnp.float32(v) for v in NO_OBSTACLE]
+        ahead = state.progress + jnp.asarray(PREVIEW_DISTANCES, jnp.float32)
+        kappa = curvature_at(state.track, ahead)
+        return jnp.concatenate([jnp.stack([d_lat, d_th, d_vel, *slots]), kappa, state.pose[3:4]])
 
     # -- scheduler training --------------------------------------------------------
-    def _start_table(self) -> Array:
-        """Reference poses ``[x, y, yaw, piece]`` every 0.25 m over the start span, ``(M, 4)``."""
-        span = self.start_distribution.span * self.track.length
-        grid = np.arange(0.0, span + 1e-9, 0.25) if span > 0 else np.zeros(1)
-        return jnp.asarray([self.track.pose_at(float(s)) for s in grid], jnp.float32)
+    def start_pose(self, data: track_io.TrackData, s: Array) -> tuple[Array, Array]:
+        """Reference pose ``[x, y, yaw]`` and its piece (int32) at arc length ``s`` in ``[0, length]``."""
+        p = jax.tree_util.tree_map(jnp.asarray, data.pieces)
+        index = jnp.clip(jnp.sum((p.s0 <= s) & data.piece_mask) - 1, 0, data.num_pieces - 2)
+        x0, y0, th0, k = p.x0[index], p.y0[index], p.th0[index], p.kappa[index]
+        ds = s - p.s0[index]
+        straight = jnp.abs(k) < 1e-9
+        safe_k = jnp.where(straight, 1.0, k)
+        th1 = th0 + k * ds
+        x = jnp.where(straight, x0 + ds * jnp.cos(th0), x0 + (jnp.sin(th1) - jnp.sin(th0)) / safe_k)
+        y = jnp.where(straight, y0 + ds * jnp.sin(th0), y0 - (jnp.cos(th1) - jnp.cos(th0)) / safe_k)
+        return jnp.stack([x, y, th1]), index.astype(jnp.int32)
 
     def random_start(self, key: Array) -> VehicleState:
-        """A training start drawn from :attr:`start_distribution`; ``key`` is raw ``(2,)`` uint32 key data."""
+        """A training start: a track (from :attr:`train_tracks` if any), then a pose from :attr:`start_distribution`.
+
+        ``key`` is raw ``(2,)`` uint32 key data. The arc length is uniform on a 0.25 m grid
+        over ``[0, span * length]`` of the drawn track.
+        """
         start = self.start_distribution
-        table = self._start_table()
-        k_s, k_l, k_h, k_v = jax.random.split(key, 4)
-        x, y, th, piece = table[jax.random.randint(k_s, (), 0, table.shape[0])]
+        k_s, k_l, k_h, k_v, k_track = jax.random.split(key, 5)
+        if self.train_tracks:
+            bank = _stacked(self.train_tracks, *self.padding)
+            index = jax.random.randint(k_track, (), 0, len(self.train_tracks))
+            data = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[index], bank)
+        else:
+            data = self.track_data()
+        grid_points = jnp.floor(start.span * data.length / 0.25 + 1e-6).astype(jnp.int32) + 1
+        s = 0.25 * jax.random.randint(k_s, (), 0, grid_points).astype(jnp.float32)
+        (x, y, th), piece = self.start_pose(data, s)
         lat = start.lateral * jax.random.uniform(k_l, (), minval=-1.0, maxval=1.0)
         dth = start.heading * jax.random.uniform(k_h, (), minval=-1.0, maxval=1.0)
         v = self.params.v_ref * jax.random.uniform(k_v, (), minval=start.speed_min, maxval=1.0)
         pose = jnp.stack([x - lat * jnp.sin(th), y + lat * jnp.cos(th), th + dth, v]).astype(jnp.float32)
-        state = self.reset(pose)
-        proj = tracks_lib.project(self._pieces(), pose[:2], piece.astype(jnp.int32), self.params.window)
+        state = self.reset(pose, data)
+        proj = tracks_lib.project(
+            data.pieces, pose[:2], track_io.window_first(data, piece, self.params.window), self.params.window
+        )
         return state._replace(piece=proj.piece, progress=proj.s)
 
     def critic_features(self, state: VehicleState) -> Array:
         """Training-only critic inputs ``(2,)``: progress along the track and elapsed time, in [0, 1]."""
-        progress = state.progress / self.track.length
-        elapsed = state.t.astype(jnp.float32) / self.max_steps
+        progress = state.progress / state.track.length
+        elapsed = state.t.astype(jnp.float32) / state.max_steps
         return jnp.clip(jnp.stack([progress, elapsed]), 0.0, 1.5)
 
 
 def make_task(
-    track: str, params: VehicleParams | None = None, start_distribution: StartDistribution | None = None
+    track: str | tracks_lib.Track,
+    params: VehicleParams | None = None,
+    start_distribution: StartDistribution | None = None,
+    observation: str = "paper",
+    train_tracks: tuple[tracks_lib.Track, ...] = (),
 ) -> VehicleTask:
-    """The vehicle task on a named track (``s``, ``oval``, ``eight``)."""
-    validation.check_choice("track", track, tuple(tracks_lib.TRACKS))
-    return VehicleTask(tracks_lib.TRACKS[track], params or VehicleParams(), start_distribution or StartDistribution())
+    """The vehicle task on a track: a registered name (``s``, ``oval``, ``eight``), a ``.json``
+    track file, or a :class:`~alpmbd.tasks.tracks.Track`."""
+    resolved = track if isinstance(track, tracks_lib.Track) else track_io.resolve_track(track)
+    return VehicleTask(
+        resolved,
+        params or VehicleParams(),
+        start_distribution or StartDistribution(),
+        observation_kind=observation,
+        train_tracks=tuple(train_tracks),
+    )
