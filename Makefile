@@ -19,7 +19,7 @@ lint: $(VENV)/.installed
 	$(BIN)/ruff check alpmbd tests benchmarks examples
 
 test: lint
-	$(BIN)/pytest
+	$(BIN)/pytest -n 2
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/sampler.py

@@ -16,7 +16,8 @@ A *task* is any :class:`~alpmbd.tasks.base.MPCTask`: an object with
 Two ways to run it:
 
 * :func:`run_episode` -- the whole episode under one ``jit`` (``lax.scan`` over control
-  steps; vmap it over keys for seeds), for experiments;
+  steps; vmap it over keys for seeds), for experiments; :func:`run_scheduled_episode`
+  is the same with ``(T, schedule)`` chosen from the state at every step (a scheduler);
 * :class:`Controller` -- one compiled control step for real-time use, returning the
   control and diagnostics.
 """
@@ -24,6 +25,7 @@ Two ways to run it:
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
@@ -141,6 +143,76 @@ class EpisodeResult(NamedTuple):
     valid: Array
 
 
+def _drive(
+    task: MPCTask,
+    config: MPCConfig,
+    key: Array,
+    state0: Any,
+    num_steps: int,
+    choose: Callable[[Any, Array], tuple[Array | int, schedules_lib.Schedule]],
+    split_keys: bool,
+) -> EpisodeResult:
+    """The episode loop of :func:`run_episode` and :func:`run_scheduled_episode`.
+
+    A ``lax.while_loop`` that stops when the episode is done or after ``num_steps`` steps,
+    writing each step into buffers of ``num_steps`` rows; the rows after the end then hold
+    what a done state gives (the final state, zero control and metrics, NaN rewards).
+    Under ``vmap`` the loop runs until every episode of the batch is done, so a batch costs
+    its longest episode, not ``num_steps``.
+    """
+    nu = task.control_dim
+    plan0 = jnp.zeros((config.horizon, nu), jnp.float32)
+
+    def keys(t):
+        k = jax.random.fold_in(key, t)
+        return tuple(jax.random.split(k)) if split_keys else (k, k)
+
+    def solve(state, plan, t):
+        k_choose, k_solve = keys(t)
+        T, schedule = choose(state, k_choose)
+        T = jnp.asarray(T, jnp.int32)
+        u, full, info = plan_step(task, config, k_solve, state, plan, T, schedule)
+        new_state, metrics = task.step(state, u)
+        return new_state, shift_plan(full), u, metrics, info
+
+    shapes = jax.eval_shape(solve, state0, plan0, 0)
+    rows = jax.tree_util.tree_map(lambda x: jnp.zeros((num_steps, *x.shape), x.dtype), shapes[2:])
+    buffers = (jax.tree_util.tree_map(lambda x: jnp.zeros((num_steps, *x.shape), x.dtype), shapes[0]), *rows)
+
+    def cond(carry):
+        t, state, _, _ = carry
+        return (t < num_steps) & ~state.done
+
+    def body(carry):
+        t, state, plan, bufs = carry
+        new_state, plan, u, metrics, info = solve(state, plan, t)
+        bufs = jax.tree_util.tree_map(lambda b, x: b.at[t].set(x), bufs, (new_state, u, metrics, info))
+        return t + 1, new_state, plan, bufs
+
+    t_end, final, _, (states, controls, metrics, info) = jax.lax.while_loop(
+        cond, body, (jnp.int32(0), state0, plan0, buffers)
+    )
+    steps = jnp.arange(num_steps)
+    valid = steps < t_end
+
+    def after(buf, fill):  # rows from t_end on: ``fill`` (broadcast over the rows)
+        mask = valid.reshape((num_steps,) + (1,) * (buf.ndim - 1))
+        return jnp.where(mask, buf, fill)
+
+    states = jax.tree_util.tree_map(lambda b, f: after(b, f[None]), states, final)
+    controls = after(controls, 0.0)
+    metrics = jax.tree_util.tree_map(lambda b: after(b, jnp.zeros((), b.dtype)), metrics)
+
+    def idle_info(t):  # what an idle step reports: the choice at the final state, no solve
+        T, schedule = choose(final, keys(t)[0])
+        T = jnp.asarray(T, jnp.int32)
+        return StepInfo(T, top_std(schedule, T), *(jnp.float32(jnp.nan),) * 3)
+
+    idle = jax.vmap(idle_info)(steps)
+    info = jax.tree_util.tree_map(lambda b, f: after(b, f.astype(b.dtype)), info, idle)
+    return EpisodeResult(states, controls, metrics, info, valid)
+
+
 def run_episode(
     task: MPCTask,
     config: MPCConfig,
@@ -150,33 +222,46 @@ def run_episode(
     T: Array | int,
     schedule: schedules_lib.Schedule,
 ) -> EpisodeResult:
-    """Receding-horizon episode of ``num_steps`` (static) steps under ``lax.scan``. Pure.
+    """Receding-horizon episode of at most ``num_steps`` (static) steps under one ``jit``. Pure.
 
-    The key of step ``t`` is ``fold_in(key, t)``; steps after the episode ends do no
-    planning (``lax.cond``) and are marked invalid.
+    The key of step ``t`` is ``fold_in(key, t)``. The loop stops when the episode is done;
+    the result keeps ``num_steps`` rows, those after the end marked invalid (a done
+    state, zero controls and metrics). Under ``vmap`` a batch runs until its longest
+    episode ends.
     """
-    nu = task.control_dim
-    plan0 = jnp.zeros((config.horizon, nu), jnp.float32)
     T = jnp.asarray(T, jnp.int32)
+    return _drive(task, config, key, state0, num_steps, lambda state, k: (T, schedule), split_keys=False)
 
-    def one(carry, t):
-        state, plan = carry
 
-        def act(_):
-            u, full, info = plan_step(task, config, jax.random.fold_in(key, t), state, plan, T, schedule)
-            new_state, metrics = task.step(state, u)
-            return (new_state, shift_plan(full)), (new_state, u, metrics, info, jnp.bool_(True))
+def run_scheduled_episode(
+    task: MPCTask,
+    config: MPCConfig,
+    key: Array,
+    state0: Any,
+    num_steps: int,
+    choose: Callable[[Any, Array], tuple[Array | int, schedules_lib.Schedule]],
+) -> EpisodeResult:
+    """Like :func:`run_episode`, but ``(T, schedule) = choose(state, key)`` is picked at every step. Pure.
 
-        def idle(_):
-            u = jnp.zeros((nu,), jnp.float32)
-            _, metrics = task.step(state, u)  # a done state returns zeros and stays
-            info = StepInfo(T, top_std(schedule, T), *(jnp.float32(jnp.nan),) * 3)
-            return (state, plan), (state, u, metrics, info, jnp.bool_(False))
+    The key of step ``t`` is ``fold_in(key, t)``, split in two: the first half goes to
+    ``choose``, the second to the solve (the key discipline of
+    :func:`alpmbd.adaptive.controller.adaptive_step`, so a scheduler policy's episode here
+    is the one its per-step :class:`~alpmbd.adaptive.AdaptiveController` drives). ``choose``
+    must return a schedule of the same pytree structure at every step and ``T >= 2``
+    (traced values are not checked). Rows after the episode ends are marked invalid;
+    their :attr:`EpisodeResult.info` holds the choice at the final state.
+    :attr:`EpisodeResult.info` holds the chosen ``T`` and ``sigma_max`` (the schedule's
+    top std) of every step.
 
-        return jax.lax.cond(state.done, idle, act, None)
-
-    _, (states, controls, metrics, info, valid) = jax.lax.scan(one, (state0, plan0), jnp.arange(num_steps))
-    return EpisodeResult(states, controls, metrics, info, valid)
+    Args:
+      task: an :class:`~alpmbd.tasks.base.MPCTask`.
+      config: horizon and sampler.
+      key: the episode's ``jax.random`` key.
+      state0: the initial state.
+      num_steps: most steps (static), >= 1.
+      choose: ``choose(state, key) -> (T, schedule)``, traceable.
+    """
+    return _drive(task, config, key, state0, num_steps, choose, split_keys=True)
 
 
 class Controller:

@@ -26,9 +26,11 @@ def test_the_parser_has_one_subcommand_per_experiment_in_order():
         "train",
         "table2",
         "generalize",
+        "evaluate",
+        "sweep",
         "demo",
     ]
-    assert len(experiments.EXPERIMENTS) == 9
+    assert len(experiments.EXPERIMENTS) == 11
 
 
 def test_schedule_json_lists_levels_0_to_T_minus_1(capsys):

@@ -25,6 +25,8 @@ EXPERIMENTS: tuple[str, ...] = (
     "train_scheduler",
     "table2",
     "generalization",
+    "evaluate",
+    "sweep",
     "demo",
 )
 """Module names under :mod:`alpmbd.experiments`, in the order ``alpmbd --help`` lists them."""

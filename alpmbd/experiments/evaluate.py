@@ -1,0 +1,685 @@
+"""Evaluate one controller on a set of tracks, all episodes batched (``alpmbd evaluate``).
+
+The controller is a fixed-schedule method (``--method vp|lp|mppi|cem`` with its ``T`` and
+schedule parameters) or a trained scheduler policy (``--policy DIR``: its most likely
+``(T, schedule)`` from the task's observation at every step). The episodes are every
+``(track, seed j)`` pair of ``--tracks`` (``test`` = the 50 held-out generated tracks,
+``s``, ``oval``, ``eight``, a ``.json`` track file, or a comma-separated list of those,
+each one *group*) and ``j = 0 .. seeds-1``; the episode key is ``fold_in(key(seed + j),
+track_index)``. All episodes run as whole episodes (:func:`alpmbd.mpc.run_episode`, or
+:func:`alpmbd.mpc.run_scheduled_episode` for a policy) under one ``jit`` of a ``vmap``
+over batches of ``batch`` episodes, every track padded to one shape
+(:func:`alpmbd.tasks.track_io.stack_tracks`) and every episode scanned for the largest
+step limit of the set, so the whole set compiles once.
+
+Runtime is measured, not assumed: the latency of one compiled per-step controller call
+(:class:`alpmbd.mpc.Controller` for a fixed method, :class:`~alpmbd.adaptive.AdaptiveController`
+for a policy, its policy forward pass included) is the median over ``latency_calls`` calls
+after compile, for every ``T`` the episodes used (a policy: at a recorded state where it
+chose that ``T``); an episode's ``ms_per_step`` is the mean of ``latency(T_t)`` over its steps.
+
+Writes ``episodes.json`` (one record per episode), ``summary.json`` (the method's
+summary, per track group when there are several, the latency table and the wall time of
+the batched evaluation) and ``config.json``. :func:`evaluate_episodes` is the Python API
+(``alpmbd sweep`` calls it for every grid point).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from alpmbd import io, methods, mpc, sampler, schedules, validation
+from alpmbd.adaptive.controller import AdaptiveController, choose_schedule
+from alpmbd.adaptive.policy import SchedulerPolicy
+from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.adaptive.spaces import SPACE_LABELS
+from alpmbd.experiments import common
+from alpmbd.tasks import track_gen, track_io, vehicle
+from alpmbd.tasks import tracks as tracks_lib
+
+TEST_GROUP = "test"
+"""The ``--tracks`` name of the 50 held-out generated tracks (:func:`alpmbd.tasks.track_gen.test_tracks`)."""
+
+DEFAULT_T = 17
+"""``T`` of a fixed method when none is given."""
+
+DEFAULT_BATCH = 26
+"""Episodes per compiled batch (the 50 test tracks: two batches)."""
+
+MIN_LATENCY_CALLS = 20
+"""Fewest timed controller calls per ``T`` (after the compile)."""
+
+
+# -- what drives the episodes -----------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class FixedScheduler:
+    """A fixed-schedule method: the same ``(T, schedule)`` at every step.
+
+    Attributes:
+      method: the built method (schedule and sampler settings, :func:`alpmbd.methods.make_method`).
+      T: noise levels per solve, >= 2.
+      params: the method's own parameters by name (for the records), e.g. ``{"sigma_max": 1.8}``.
+    """
+
+    method: methods.Method
+    T: int
+    params: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        validation.check_int_at_least("T", self.T, 2)
+        self.method.schedule.validate()
+
+    @property
+    def label(self) -> str:
+        """Display name, e.g. ``LP-MBD``."""
+        return methods.get_spec(self.method.name).label
+
+    def describe(self) -> dict:
+        """JSON-able description: kind, method, ``T``, parameters and the schedule's top std."""
+        top = float(mpc.top_std(self.method.schedule, jnp.int32(self.T)))
+        return {"kind": "fixed", "method": self.method.name, "T": self.T, "params": dict(self.params), "sigma_max": top}
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicyScheduler:
+    """A trained scheduler policy choosing its most likely ``(T, schedule)`` at every step.
+
+    Attributes:
+      policy: the policy (action space and networks).
+      params: its parameters.
+      sampler: the sampler settings (``N``, temperature) of every solve.
+      observation: the task's observation kind the policy reads (``paper`` or ``preview``).
+      meta: the policy file's payload (``policy.json``), for the records.
+      path: the policy folder, for the records.
+    """
+
+    policy: SchedulerPolicy
+    params: Any
+    sampler: sampler.SamplerConfig
+    observation: str = "paper"
+    meta: dict = dataclasses.field(default_factory=dict)
+    path: str = ""
+
+    @property
+    def label(self) -> str:
+        """Display name, e.g. ``ALP-MBD``."""
+        return SPACE_LABELS[self.policy.space.kind]
+
+    def describe(self) -> dict:
+        """JSON-able description: kind, folder, scheduler kind, observation, training seed and iteration."""
+        space = self.policy.space
+        return {
+            "kind": "policy",
+            "path": self.path,
+            "scheduler": space.kind,
+            "T_range": [space.T_min, space.T_max],
+            "observation": self.observation,
+            "seed": self.meta.get("seed"),
+            "iteration": self.meta.get("iteration"),
+        }
+
+
+Scheduler = FixedScheduler | PolicyScheduler
+
+
+def policy_observation(meta: dict) -> str:
+    """The observation kind a saved policy was trained on (``train_config["observation"]``; missing: ``paper``)."""
+    train = meta.get("train_config") or {}
+    return str(train.get("observation", "paper")) if isinstance(train, dict) else "paper"
+
+
+def fixed_scheduler(
+    method: str, T: int = DEFAULT_T, params: dict | None = None, num_samples: int = 100, temperature: float = 0.1
+) -> FixedScheduler:
+    """A registered method with its parameters (defaults where missing) and sampler sizes; checks them all."""
+    spec = methods.get_spec(method)
+    own = spec.pick_params(params or {})
+    built = spec.build(own, num_samples=num_samples, temperature=temperature)
+    return FixedScheduler(built, T, own)
+
+
+def policy_scheduler(
+    path: str | Path, num_samples: int = 100, temperature: float = 0.1, observation: str | None = None
+) -> PolicyScheduler:
+    """Load the policy folder ``path``; ``observation`` (None: the policy's own) must equal the policy's.
+
+    Raises:
+      InputError: a missing folder, a bad policy file, or ``observation`` differing from the policy's.
+    """
+    folder = Path(path)
+    if not folder.is_dir():
+        raise validation.InputError(f"policy folder {folder} does not exist (or is not a folder).")
+    policy, params, meta = load_policy(folder)
+    own = policy_observation(meta)
+    validation.check_choice(f"observation of the policy in {folder}", own, vehicle.OBSERVATIONS)
+    if observation is not None and observation != own:
+        raise validation.InputError(
+            f"--observation {observation} differs from the observation {own!r} the policy in {folder} was "
+            f"trained on; use --observation {own} or leave it out."
+        )
+    config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
+    return PolicyScheduler(policy, params, config, own, meta, str(folder))
+
+
+# -- tracks ---------------------------------------------------------------------------------
+def parse_tracks(spec: str) -> tuple[str, ...]:
+    """The groups of a ``--tracks`` value: comma-separated ``test``, ``s``, ``oval``, ``eight`` or ``*.json``.
+
+    Checks the names only (files are read by :func:`resolve_tracks`).
+    """
+    parts = tuple(p.strip() for p in str(spec).split(","))
+    allowed = (TEST_GROUP, *tracks_lib.TRACKS)
+    for part in parts:
+        if part not in allowed and not part.lower().endswith(".json"):
+            raise validation.InputError(
+                f"tracks must be {', '.join(allowed)} or a path ending in .json (comma-separated); got {part!r}."
+            )
+    seen = [p for i, p in enumerate(parts) if p in parts[:i]]
+    if seen:
+        raise validation.InputError(f"tracks lists {seen[0]!r} more than once; give each track group once.")
+    return parts
+
+
+def resolve_tracks(spec: str) -> tuple[tuple[tracks_lib.Track, ...], tuple[str, ...]]:
+    """``(tracks, group of each track)`` of a ``--tracks`` value; an unknown name or a bad file raises InputError."""
+    all_tracks: list[tracks_lib.Track] = []
+    groups: list[str] = []
+    for group in parse_tracks(spec):
+        members = track_gen.test_tracks() if group == TEST_GROUP else (track_io.resolve_track(group),)
+        all_tracks += members
+        groups += [group] * len(members)
+    return tuple(all_tracks), tuple(groups)
+
+
+# -- the batched episodes -----------------------------------------------------------------------
+def _reduce(result: mpc.EpisodeResult, keep_states: bool) -> dict:
+    """What the host needs of an episode (``S`` = scanned steps)."""
+    valid = result.valid
+    last = jax.tree_util.tree_map(lambda a: a[-1], result.states)
+    out = {
+        "reward": jnp.sum(jnp.where(valid, result.metrics.reward, 0.0)),
+        "collision_steps": jnp.sum(valid & result.metrics.collision).astype(jnp.int32),
+        "reached_goal": last.reached_goal,
+        "steps": last.t,
+        "nonfinite": last.nonfinite,
+        "T": result.info.T,
+        "sigma_max": result.info.sigma_max,
+        "valid": valid,
+    }
+    if keep_states:  # the state after every step, without its (per-episode constant) track
+        out["states"] = result.states._replace(track=None)
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _fixed_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int):
+    """``jit(vmap)``: ``(tracks (B, ...), keys (B,), T, schedule) -> reduced episodes``; cached per setting."""
+
+    def one(data, key, T, schedule):
+        state0 = task.reset(track=data)
+        return _reduce(mpc.run_episode(task, config, key, state0, num_steps, T, schedule), keep_states=False)
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, None, None)))
+
+
+@functools.lru_cache(maxsize=8)
+def _policy_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy):
+    """``jit(vmap)``: ``(tracks (B, ...), keys (B,), params) -> reduced episodes`` of the policy's mode actions."""
+
+    def one(data, key, params):
+        def choose(state, k):
+            T, schedule, _, _ = choose_schedule(policy, params, task.observation(state), k, True)
+            return T, schedule
+
+        state0 = task.reset(track=data)
+        return _reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), keep_states=True)
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
+
+
+@functools.lru_cache(maxsize=8)
+def _controller(task: vehicle.VehicleTask, config: mpc.MPCConfig) -> mpc.Controller:
+    """One per-step controller per setting (it compiles once per schedule kind)."""
+    return mpc.Controller(task, config)
+
+
+def _median_call_ms(call, calls: int) -> float:
+    """Median wall time (ms) of ``calls`` calls of ``call(i)`` (each returns ``(u, plan, info)``)."""
+    times = []
+    for i in range(calls):
+        start = time.perf_counter()
+        u, _, _ = call(i)
+        jax.block_until_ready(u)
+        times.append((time.perf_counter() - start) * 1e3)
+    return float(np.median(times))
+
+
+def _index(tree: Any, *idx: int) -> Any:
+    return jax.tree_util.tree_map(lambda a: a[idx], tree)
+
+
+def _measure_latency(
+    task: vehicle.VehicleTask,
+    scheduler: Scheduler,
+    config: mpc.MPCConfig,
+    stacked: track_io.TrackData,
+    outputs: dict,
+    episodes: list[tuple[int, int]],
+    used_T: list[int],
+    calls: int,
+    seed: int,
+) -> dict[int, dict]:
+    """``{T: {"median_ms", "calls", "source"}}`` of one compiled per-step controller call for every used ``T``."""
+    keys = list(jax.random.split(jax.random.key(seed), calls + 1))
+    first = _index(stacked, 0)
+    if isinstance(scheduler, FixedScheduler):
+        ctrl = _controller(task, config)
+        state = task.reset(track=first)
+        plan = ctrl.initial_plan()
+        T, schedule = scheduler.T, scheduler.method.schedule
+        jax.block_until_ready(ctrl(keys[-1], state, plan, T, schedule)[0])  # compile
+        ms = _median_call_ms(lambda i: ctrl(keys[i], state, plan, T, schedule), calls)
+        return {T: {"median_ms": ms, "calls": calls, "source": "measured"}}
+
+    ctrl = AdaptiveController(task, config, scheduler.policy, scheduler.params, deterministic=True)
+    plan = ctrl.initial_plan()
+    table: dict[int, dict] = {}
+    T_steps, valid = outputs["T"], outputs["valid"]
+    for target in used_T:
+        for e, t in list(zip(*np.nonzero(valid & (T_steps == target)), strict=True))[:8]:
+            track_index = episodes[e][0]
+            data = _index(stacked, track_index)
+            state = task.reset(track=data) if t == 0 else _index(outputs["states"], e, t - 1)._replace(track=data)
+            _, _, info = ctrl(keys[-1], state, plan)  # compiles on the first call
+            if int(info.T) == target:  # the policy picks this T again at this state
+                ms = _median_call_ms(lambda i, s=state: ctrl(keys[i], s, plan), calls)
+                table[target] = {"median_ms": ms, "calls": calls, "source": "measured"}
+                break
+    for target in used_T:  # a T no recorded state reproduced (a rounding tie): the nearest measured one
+        if target not in table and table:
+            near = min(table, key=lambda m: (abs(m - target), m))
+            table[target] = {"median_ms": table[near]["median_ms"], "calls": 0, "source": f"nearest measured T={near}"}
+    return dict(sorted(table.items()))
+
+
+def evaluate_episodes(
+    track_list: Sequence[tracks_lib.Track],
+    scheduler: Scheduler,
+    *,
+    groups: Sequence[str] | None = None,
+    seeds: int = 1,
+    seed: int = 0,
+    horizon: int = 50,
+    batch: int = DEFAULT_BATCH,
+    latency_calls: int = MIN_LATENCY_CALLS,
+    progress: bool = False,
+    desc: str | None = None,
+) -> dict:
+    """Run every ``(track, seed j)`` episode batched under one ``jit(vmap)``; measure the per-step latency.
+
+    Episode ``(i, j)`` (track ``i``, ``j = 0 .. seeds-1``) starts at track ``i``'s start pose
+    and uses the key ``fold_in(key(seed + j), i)``. Episodes run in batches of
+    ``min(batch, episodes)`` (the last one padded with copies; episodes grouped by track
+    length), every track padded to the set's largest and every episode allowed the set's
+    largest step limit (a batch stops when its last episode ends), so the set compiles once
+    per scheduler kind (later calls with the same tracks, sizes and schedule kind reuse it).
+
+    Args:
+      track_list: the tracks, at least one.
+      scheduler: a :class:`FixedScheduler` or :class:`PolicyScheduler` (see :func:`fixed_scheduler`,
+        :func:`policy_scheduler`).
+      groups: the group name of each track (default: each track's name).
+      seeds: episodes per track, >= 1.
+      seed: base seed, >= 0.
+      horizon: ``H``, >= 1.
+      batch: episodes per compiled batch, >= 1.
+      latency_calls: timed controller calls per ``T``, >= :data:`MIN_LATENCY_CALLS`.
+      progress: show a tqdm bar over the episodes.
+      desc: the bar's label (default: the scheduler's label).
+
+    Returns:
+      ``{"episodes": [record per episode], "latency_ms": {str(T): {"median_ms", "calls",
+      "source"}}, "wall_s": {"compile", "episodes", "latency", "total"}, "num_steps",
+      "batch", "num_episodes", "backend"}``. A record holds ``track``, ``track_index``,
+      ``group``, ``seed`` (``seed + j``), ``reward`` (the summed task reward; None when not
+      finite), ``collision_steps``, ``reached_goal``, ``steps``, ``nonfinite``, ``mean_T``,
+      ``mean_sigma_max`` (over its steps) and ``ms_per_step`` (the mean of the measured
+      latency of each step's ``T``). ``wall_s["compile"]`` is the batched function's compile
+      (about 0 when cached) and ``wall_s["episodes"]`` running all batches.
+    """
+    from tqdm import tqdm
+
+    track_list = tuple(track_list)
+    if not track_list:
+        raise validation.InputError("evaluate_episodes needs at least one track, got none.")
+    groups = tuple(groups) if groups is not None else tuple(t.name for t in track_list)
+    if len(groups) != len(track_list):
+        raise validation.InputError(f"groups must name one group per track ({len(track_list)}), got {len(groups)}.")
+    validation.check_int_at_least("seeds", seeds, 1)
+    validation.check_int_at_least("seed", seed, 0)
+    validation.check_int_at_least("H (horizon)", horizon, 1)
+    validation.check_int_at_least("batch", batch, 1)
+    validation.check_int_at_least("latency_calls", latency_calls, MIN_LATENCY_CALLS)
+    started = time.perf_counter()
+
+    observation = scheduler.observation if isinstance(scheduler, PolicyScheduler) else "paper"
+    task = vehicle.make_task(track_list[0], observation=observation)
+    sampler_config = scheduler.sampler if isinstance(scheduler, PolicyScheduler) else scheduler.method.config
+    config = mpc.MPCConfig(horizon=horizon, sampler=sampler_config)
+    stacked = track_io.stack_tracks(track_list)
+    num_steps = int(np.max(np.asarray(task.step_limit(stacked.length))))
+
+    episodes = [(i, j) for i in range(len(track_list)) for j in range(seeds)]
+    size = min(batch, len(episodes))
+    # run in order of track length, so that a batch's episodes end at about the same step
+    # (a batch runs until its longest episode ends); the records keep the episodes' order
+    lengths = np.asarray(stacked.length)
+    order = sorted(range(len(episodes)), key=lambda e: (float(lengths[episodes[e][0]]), e))
+    run_order = [episodes[e] for e in order]
+    padded = run_order + [run_order[-1]] * (-len(run_order) % size)
+    keys = jnp.stack([jax.random.fold_in(jax.random.key(seed + j), i) for i, j in padded])
+
+    if isinstance(scheduler, FixedScheduler):
+        runner = _fixed_runner(task, config, num_steps)
+        extra: tuple = (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
+    else:
+        runner = _policy_runner(task, config, num_steps, scheduler.policy)
+        extra = (scheduler.params,)
+
+    def batch_args(b: int) -> tuple:
+        index = np.asarray([i for i, _ in padded[b * size : (b + 1) * size]])
+        return (_index(stacked, index), keys[b * size : (b + 1) * size], *extra)
+
+    t0 = time.perf_counter()
+    compiled = runner.lower(*batch_args(0)).compile()
+    compile_s = time.perf_counter() - t0
+    chunks = []
+    t0 = time.perf_counter()
+    with tqdm(total=len(episodes), desc=desc or scheduler.label, disable=not progress, unit="episode") as bar:
+        for b in range(len(padded) // size):
+            chunks.append(jax.device_get(compiled(*batch_args(b))))
+            bar.update(min(size, len(episodes) - b * size))
+    episodes_s = time.perf_counter() - t0
+    back = np.argsort(np.asarray(order))  # run position of each episode
+    outputs = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs)[: len(episodes)][back], *chunks)
+
+    used_T = sorted({int(T) for T in outputs["T"][outputs["valid"]]})
+    t0 = time.perf_counter()
+    latency = _measure_latency(task, scheduler, config, stacked, outputs, episodes, used_T, latency_calls, seed)
+    latency_s = time.perf_counter() - t0
+    ms_of_T = {T: row["median_ms"] for T, row in latency.items()}
+
+    records = []
+    for e, (i, j) in enumerate(episodes):
+        valid = outputs["valid"][e]
+        T_steps = outputs["T"][e][valid]
+        records.append(
+            {
+                "track": track_list[i].name,
+                "track_index": i,
+                "group": groups[i],
+                "seed": seed + j,
+                "reward": common.json_float(outputs["reward"][e]),
+                "collision_steps": int(outputs["collision_steps"][e]),
+                "reached_goal": bool(outputs["reached_goal"][e]),
+                "steps": int(outputs["steps"][e]),
+                "nonfinite": bool(outputs["nonfinite"][e]),
+                "mean_T": float(np.mean(T_steps)),
+                "mean_sigma_max": common.json_float(np.mean(outputs["sigma_max"][e][valid])),
+                "ms_per_step": float(np.mean([ms_of_T[int(T)] for T in T_steps])),
+            }
+        )
+    return {
+        "episodes": records,
+        "latency_ms": {str(T): row for T, row in latency.items()},
+        "wall_s": {
+            "compile": compile_s,
+            "episodes": episodes_s,
+            "latency": latency_s,
+            "total": time.perf_counter() - started,
+        },
+        "num_steps": num_steps,
+        "batch": size,
+        "num_episodes": len(episodes),
+        "backend": jax.default_backend(),
+    }
+
+
+# -- summaries ------------------------------------------------------------------------------------
+def summarize(records: Sequence[dict]) -> dict:
+    """Summary over episode records (each episode weighs the same).
+
+    ``reward``: mean with its 95% interval (:func:`~alpmbd.experiments.common.confidence_interval`,
+    non-finite episodes left out); ``collision_rate``: fraction of episodes with at least one
+    collision step; ``mean_collision_steps``, ``goal_rate``, ``mean_T``, ``mean_sigma_max``,
+    ``mean_ms_per_step``: means over episodes; ``nonfinite_episodes``: a count.
+    """
+    n = len(records)
+
+    def mean(name: str) -> float | None:
+        vals = [r[name] for r in records if r[name] is not None]
+        return float(np.mean(vals)) if vals else None
+
+    return {
+        "episodes": n,
+        "reward": common.confidence_interval(r["reward"] for r in records),
+        "collision_rate": float(np.mean([r["collision_steps"] > 0 for r in records])),
+        "mean_collision_steps": mean("collision_steps"),
+        "goal_rate": float(np.mean([r["reached_goal"] for r in records])),
+        "mean_T": mean("mean_T"),
+        "mean_sigma_max": mean("mean_sigma_max"),
+        "mean_ms_per_step": mean("ms_per_step"),
+        "nonfinite_episodes": int(sum(r["nonfinite"] for r in records)),
+    }
+
+
+def summary_payload(scheduler: Scheduler, result: dict) -> dict:
+    """``summary.json``: the scheduler, its summary (and per group if several), latency table, wall time."""
+    records = result["episodes"]
+    groups = list(dict.fromkeys(r["group"] for r in records))
+    per_group = {g: summarize([r for r in records if r["group"] == g]) for g in groups} if len(groups) > 1 else {}
+    return {
+        "method": scheduler.label,
+        "scheduler": scheduler.describe(),
+        "summary": summarize(records),
+        "groups": per_group,
+        "latency_ms": result["latency_ms"],
+        "wall_s": result["wall_s"],
+        "num_steps": result["num_steps"],
+        "batch": result["batch"],
+        "backend": result["backend"],
+        "track_groups": groups,
+    }
+
+
+def describe_point(payload: dict) -> str:
+    """``LP-MBD (T=17, sigma_max=1.8)``-style name of a summary payload's scheduler."""
+    s = payload["scheduler"]
+    if s["kind"] == "fixed":
+        params = "".join(f", {k}={v:g}" for k, v in s["params"].items())
+        return f"{payload['method']} (T={s['T']}{params})"
+    seed = "" if s.get("seed") is None else f", seed {s['seed']}"
+    return f"{payload['method']} ({Path(s['path']).name}{seed})"
+
+
+def _num(x: float | None, fmt: str) -> str:
+    return "n/a" if x is None else format(x, fmt)
+
+
+def format_summary(payload: dict) -> str:
+    """One line: method, episodes, reward with its 95% interval, collision and goal rates, mean T, ms per step."""
+    s = payload["summary"]
+    r = s["reward"]
+    reward = "n/a" if r["mean"] is None else f"{r['mean']:.2f} [95% CI {r['low']:.2f}, {r['high']:.2f}]"
+    return (
+        f"{describe_point(payload)} on {','.join(payload['track_groups'])}: {s['episodes']} episodes, "
+        f"reward {reward}, collision rate {s['collision_rate']:.2f} ({_num(s['mean_collision_steps'], '.2f')} "
+        f"steps/episode), goal rate {s['goal_rate']:.2f}, mean T {_num(s['mean_T'], '.2f')}, "
+        f"{_num(s['mean_ms_per_step'], '.2f')} ms/step (measured), {payload['wall_s']['total']:.1f} s wall"
+    )
+
+
+# -- the experiment -------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class EvaluateConfig:
+    """One evaluation.
+
+    Attributes:
+      policy: a policy folder (``policy.npz`` + ``policy.json``); exactly one of ``policy``
+        and ``method``.
+      method: a registered method (``vp``, ``lp``, ``mppi``, ``cem``).
+      T: the method's noise levels, >= 2 (None: 17); ``method`` only.
+      sigma_max: LP's top std > 0 (None: 1.8); ``lp`` only.
+      beta0, beta1: VP's betas in (0, 1) (None: 1e-4, 1e-2); ``vp`` only.
+      tracks: comma-separated track groups: ``test``, ``s``, ``oval``, ``eight`` or ``*.json``.
+      seeds: episodes per track, >= 1.
+      seed: base seed, >= 0 (episode ``(i, j)``: ``fold_in(key(seed + j), i)``).
+      observation: the task's observation kind (None: the policy's, ``paper`` for a method);
+        with a policy it must equal the policy's.
+      num_samples, horizon, temperature: the sampler (``N``, ``H``, ``lambda``).
+      batch: episodes per compiled batch, >= 1.
+      latency_calls: timed calls per ``T``, >= 20.
+    """
+
+    policy: str | None = None
+    method: str | None = None
+    T: int | None = None
+    sigma_max: float | None = None
+    beta0: float | None = None
+    beta1: float | None = None
+    tracks: str = TEST_GROUP
+    seeds: int = 1
+    seed: int = 0
+    observation: str | None = None
+    num_samples: int = 100
+    horizon: int = 50
+    temperature: float = 0.1
+    batch: int = DEFAULT_BATCH
+    latency_calls: int = MIN_LATENCY_CALLS
+
+    def __post_init__(self) -> None:
+        if (self.policy is None) == (self.method is None):
+            given = "both" if self.policy is not None else "neither"
+            raise validation.InputError(
+                f"give exactly one of --policy DIR and --method {'|'.join(methods.method_names())}, got {given}."
+            )
+        schedule_options = (self.T, self.sigma_max, self.beta0, self.beta1)
+        if self.policy is not None and any(v is not None for v in schedule_options):
+            raise validation.InputError(
+                "--T, --sigma-max, --beta0 and --beta1 apply to --method, not --policy (the policy picks its schedule)."
+            )
+        if self.method is not None:
+            validation.check_choice("method", self.method, methods.method_names())
+            if self.sigma_max is not None and self.method != "lp":
+                raise validation.InputError(f"--sigma-max applies to --method lp, not {self.method}.")
+            if (self.beta0 is not None or self.beta1 is not None) and self.method != "vp":
+                raise validation.InputError(f"--beta0/--beta1 apply to --method vp, not {self.method}.")
+            if self.T is not None:
+                validation.check_int_at_least("T", self.T, 2)
+        parse_tracks(self.tracks)
+        validation.check_int_at_least("seeds", self.seeds, 1)
+        validation.check_int_at_least("seed", self.seed, 0)
+        if self.observation is not None:
+            validation.check_choice("observation", self.observation, vehicle.OBSERVATIONS)
+        validation.check_int_at_least("samples (N)", self.num_samples, 1)
+        validation.check_int_at_least("H (horizon)", self.horizon, 1)
+        validation.check_positive("temperature", self.temperature)
+        validation.check_int_at_least("batch", self.batch, 1)
+        validation.check_int_at_least("latency_calls", self.latency_calls, MIN_LATENCY_CALLS)
+        if self.method is not None:
+            self.scheduler()  # checks the schedule parameters
+
+    def scheduler(self) -> Scheduler:
+        """The scheduler this config names (a policy is loaded: InputError for a bad folder or observation)."""
+        if self.policy is not None:
+            return policy_scheduler(self.policy, self.num_samples, self.temperature, self.observation)
+        params = {"sigma_max": self.sigma_max, "beta0": self.beta0, "beta1": self.beta1}
+        T = DEFAULT_T if self.T is None else self.T
+        return fixed_scheduler(self.method, T, params, self.num_samples, self.temperature)
+
+
+Config = EvaluateConfig
+
+
+def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
+    """Evaluate and write ``episodes.json``, ``summary.json`` and ``config.json`` into ``out``.
+
+    Everything is checked (tracks read, policy loaded) before ``out`` is written. Returns
+    the ``summary.json`` payload.
+    """
+    scheduler = config.scheduler()
+    track_list, groups = resolve_tracks(config.tracks)
+    out = Path(out)
+    io.write_json(out / "config.json", dataclasses.asdict(config))
+    result = evaluate_episodes(
+        track_list,
+        scheduler,
+        groups=groups,
+        seeds=config.seeds,
+        seed=config.seed,
+        horizon=config.horizon,
+        batch=config.batch,
+        latency_calls=config.latency_calls,
+        progress=progress,
+    )
+    payload = summary_payload(scheduler, result)
+    io.write_json(out / "episodes.json", {"method": scheduler.label, "episodes": result["episodes"]})
+    io.write_json(out / "summary.json", payload)
+    return payload
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    config = EvaluateConfig(
+        policy=args.policy,
+        method=args.method,
+        T=args.T,
+        sigma_max=args.sigma_max,
+        beta0=args.beta0,
+        beta1=args.beta1,
+        tracks=args.tracks,
+        seeds=args.seeds,
+        seed=args.seed,
+        observation=args.observation,
+        num_samples=args.samples,
+        horizon=args.horizon,
+        batch=args.batch,
+    )
+    out = common.out_dir(args, "evaluate")
+    payload = run(config, out, progress=not args.quiet)
+    print(format_summary(payload))
+    print(f"results: {out / 'summary.json'}, {out / 'episodes.json'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd evaluate`` (``--policy DIR | --method M [--T --sigma-max --beta0 --beta1]``, tracks, seeds)."""
+    p = subparsers.add_parser(
+        "evaluate", help="one method or policy on a track set (the 50 test tracks by default), episodes batched"
+    )
+    p.add_argument("--policy", default=None, metavar="DIR", help="a trained policy folder (or give --method)")
+    p.add_argument("--method", default=None, help=f"a fixed-schedule method: {', '.join(methods.method_names())}")
+    p.add_argument("--T", type=int, default=None, help=f"the method's noise levels, >= 2 [{DEFAULT_T}]")
+    p.add_argument("--sigma-max", type=float, default=None, help=f"LP top std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
+    p.add_argument("--beta0", type=float, default=None, help=f"VP first beta [{schedules.DEFAULT_BETA0}]")
+    p.add_argument("--beta1", type=float, default=None, help=f"VP last beta [{schedules.DEFAULT_BETA1}]")
+    p.add_argument(
+        "--tracks", default=TEST_GROUP, help="test, s, oval, eight or FILE.json, comma-separated groups [test]"
+    )
+    p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
+    p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
+    p.add_argument("--observation", default=None, help="paper or preview [the policy's; paper]")
+    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
+    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    p.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"episodes per compiled batch [{DEFAULT_BATCH}]")
+    common.add_run_args(p, "evaluate")
+    p.set_defaults(func=_cmd)

@@ -1,0 +1,509 @@
+"""The fixed-schedule grid on the test tracks, and its reward / compute Pareto front (``alpmbd sweep``).
+
+Every grid point is one fixed schedule evaluated by
+:func:`alpmbd.experiments.evaluate.evaluate_episodes` on the same episodes (same tracks,
+seeds and keys): LP-MBD at every ``sigma_max`` of :data:`LP_SIGMAS` and ``T`` of
+:data:`LP_TS`, VP-MBD (default betas) at every ``T`` of :data:`VP_TS`, MPPI and CEM at
+``T = 17`` (``--quick``: the tiny :data:`QUICK_GRID`, for tests). ``--policies`` adds ALP
+points: ``alpmbd evaluate`` output folders (read, they must be on the same episodes) or
+policy folders (evaluated here).
+
+Each point's result goes to ``points/<name>.json`` as soon as it is done; running again
+with the same ``--out`` skips the points already there (resume), and a different setting
+than the folder's ``config.json`` is an error (``--policies`` may change between runs).
+Writes ``sweep.json`` (every point's summary), ``pareto.png`` (mean episode reward with
+its 95% interval against mean ``T`` per step and against the measured ms per step; hollow
+markers: no collision, else filled by the collision rate) and ``pareto.md`` (every point
+sorted by mean ``T``, then both Pareto fronts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+from alpmbd import io, methods, validation
+from alpmbd.experiments import common, evaluate
+
+LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
+"""LP-MBD's ``sigma_max`` values of the grid."""
+LP_TS: tuple[int, ...] = (5, 9, 17, 25)
+"""LP-MBD's ``T`` values of the grid."""
+VP_TS: tuple[int, ...] = (5, 9, 17, 25, 50)
+"""VP-MBD's ``T`` values of the grid (default betas)."""
+BASELINE_T = 17
+"""``T`` of the MPPI and CEM points."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    """A sweep grid: LP ``sigma_max x T``, VP ``T``, and the ``T`` of MPPI and CEM."""
+
+    lp_sigmas: tuple[float, ...] = LP_SIGMAS
+    lp_Ts: tuple[int, ...] = LP_TS
+    vp_Ts: tuple[int, ...] = VP_TS
+    baseline_T: int = BASELINE_T
+
+
+FULL_GRID = Grid()
+QUICK_GRID = Grid(lp_sigmas=(0.5, 1.8), lp_Ts=(3, 5), vp_Ts=(3, 5), baseline_T=3)
+"""``--quick``: 8 points, for tests."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GridPoint:
+    """One fixed schedule of the grid.
+
+    Attributes:
+      name: file name stem, e.g. ``lp-sigma1.8-T17``.
+      method: registered method.
+      T: noise levels.
+      params: the method's own parameters (``sigma_max`` for LP; the rest at their defaults).
+    """
+
+    name: str
+    method: str
+    T: int
+    params: tuple[tuple[str, float], ...] = ()
+
+
+def grid_points(grid: Grid) -> tuple[GridPoint, ...]:
+    """Every point of ``grid``: LP by ``sigma_max`` then ``T``, VP by ``T``, then MPPI and CEM."""
+    points = [
+        GridPoint(f"lp-sigma{s:g}-T{T}", "lp", T, (("sigma_max", float(s)),))
+        for s in grid.lp_sigmas
+        for T in grid.lp_Ts
+    ]
+    points += [GridPoint(f"vp-T{T}", "vp", T) for T in grid.vp_Ts]
+    points += [GridPoint(f"{m}-T{grid.baseline_T}", m, grid.baseline_T) for m in ("mppi", "cem")]
+    return tuple(points)
+
+
+COMPARED = ("tracks", "seeds", "seed", "quick", "num_samples", "horizon", "temperature", "batch", "latency_calls")
+"""Settings a resumed folder must share with the run (every one but ``policies``)."""
+
+EPISODE_SETTINGS = ("tracks", "seeds", "seed", "num_samples", "horizon", "temperature")
+"""Settings an ``alpmbd evaluate`` folder given to ``--policies`` must share with the sweep."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """The sweep.
+
+    Attributes:
+      tracks: track groups, as ``alpmbd evaluate --tracks`` (default the 50 test tracks).
+      seeds: episodes per track, >= 1.
+      seed: base seed, >= 0.
+      policies: ``alpmbd evaluate`` output folders or policy folders, placed as ALP points.
+      quick: the tiny :data:`QUICK_GRID` instead of :data:`FULL_GRID`.
+      num_samples, horizon, temperature: the sampler of every point (``N``, ``H``, ``lambda``).
+      batch: episodes per compiled batch, >= 1.
+      latency_calls: timed controller calls per ``T``, >= 20.
+    """
+
+    tracks: str = evaluate.TEST_GROUP
+    seeds: int = 1
+    seed: int = 0
+    policies: tuple[str, ...] = ()
+    quick: bool = False
+    num_samples: int = 100
+    horizon: int = 50
+    temperature: float = 0.1
+    batch: int = evaluate.DEFAULT_BATCH
+    latency_calls: int = evaluate.MIN_LATENCY_CALLS
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
+        evaluate.parse_tracks(self.tracks)
+        validation.check_int_at_least("seeds", self.seeds, 1)
+        validation.check_int_at_least("seed", self.seed, 0)
+        validation.check_int_at_least("samples (N)", self.num_samples, 1)
+        validation.check_int_at_least("H (horizon)", self.horizon, 1)
+        validation.check_positive("temperature", self.temperature)
+        validation.check_int_at_least("batch", self.batch, 1)
+        validation.check_int_at_least("latency_calls", self.latency_calls, evaluate.MIN_LATENCY_CALLS)
+        doubled = [p for i, p in enumerate(self.policies) if p in self.policies[:i]]
+        if doubled:
+            raise validation.InputError(f"--policies lists {doubled[0]!r} more than once; give each folder once.")
+
+    @property
+    def grid(self) -> Grid:
+        """:data:`QUICK_GRID` or :data:`FULL_GRID`."""
+        return QUICK_GRID if self.quick else FULL_GRID
+
+
+Config = SweepConfig
+
+
+# -- checks before anything is written --------------------------------------------------------------
+def _check_resume(config: SweepConfig, out: Path) -> None:
+    """A folder run before must have the same settings (``policies`` aside)."""
+    path = out / "config.json"
+    if not path.exists():
+        return
+    try:
+        old = io.read_json(path)
+    except (OSError, ValueError):
+        raise validation.InputError(f"{path} exists but is not readable JSON; use another --out.") from None
+    new = dataclasses.asdict(config)
+    for key in COMPARED:
+        if not isinstance(old, dict) or old.get(key) != new[key]:
+            there = old.get(key) if isinstance(old, dict) else None
+            raise validation.InputError(
+                f"{out} holds a sweep with {key}={there!r}, this run has {key}={new[key]!r}; "
+                "use the same settings to resume or another --out."
+            )
+
+
+def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
+    """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now)."""
+    path = Path(folder)
+    if (path / "summary.json").is_file() and (path / "config.json").is_file():
+        try:
+            summary, their = io.read_json(path / "summary.json"), io.read_json(path / "config.json")
+        except (OSError, ValueError):
+            raise validation.InputError(f"{path} holds an unreadable summary.json or config.json.") from None
+        ours = dataclasses.asdict(config)
+        for key in EPISODE_SETTINGS:
+            if their.get(key) != ours[key]:
+                raise validation.InputError(
+                    f"the evaluation in {path} has {key}={their.get(key)!r}, the sweep {key}={ours[key]!r}; "
+                    "evaluate it on the sweep's episodes."
+                )
+        return {"kind": "evaluated", "path": str(path), "payload": summary, "name": f"alp{index}-{path.name}"}
+    if (path / "policy.json").is_file():
+        scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
+        return {"kind": "policy", "path": str(path), "scheduler": scheduler, "name": f"alp{index}-{path.name}"}
+    raise validation.InputError(
+        f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json) nor a policy folder "
+        "(policy.json)."
+    )
+
+
+# -- the sweep ------------------------------------------------------------------------------------------
+def _read_point(path: Path, name: str) -> dict | None:
+    """A finished point's payload, or None when the file is missing or not one (then it is redone)."""
+    if not path.is_file():
+        return None
+    try:
+        payload = io.read_json(path)
+    except (OSError, ValueError):
+        return None
+    return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
+
+
+def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, groups) -> dict:
+    result = evaluate.evaluate_episodes(
+        track_list,
+        scheduler,
+        groups=groups,
+        seeds=config.seeds,
+        seed=config.seed,
+        horizon=config.horizon,
+        batch=config.batch,
+        latency_calls=config.latency_calls,
+    )
+    return {"name": name, **evaluate.summary_payload(scheduler, result), "episodes": result["episodes"]}
+
+
+def point_row(payload: dict, kind: str) -> dict:
+    """``sweep.json``'s entry of a point: its identity, summary and latency table (no per-episode records)."""
+    s = payload["scheduler"]
+    return {
+        "name": payload["name"],
+        "kind": kind,
+        "method": payload["method"],
+        "scheduler": s,
+        "summary": payload["summary"],
+        "groups": payload.get("groups", {}),
+        "latency_ms": payload["latency_ms"],
+        "wall_s": payload["wall_s"],
+    }
+
+
+def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
+    """Evaluate every grid point not already in ``out/points`` and the ALP points; write the sweep's files.
+
+    Everything (tracks, policy folders, a resumed folder's settings) is checked before
+    anything is written. Returns the ``sweep.json`` payload.
+    """
+    from tqdm import tqdm
+
+    out = Path(out)
+    track_list, groups = evaluate.resolve_tracks(config.tracks)
+    _check_resume(config, out)
+    entries = [_policy_entry(config, p, i) for i, p in enumerate(config.policies)]
+    points = grid_points(config.grid)
+    schedulers = [
+        evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature) for p in points
+    ]
+    io.write_json(out / "config.json", dataclasses.asdict(config))
+
+    todo = [(p.name, s) for p, s in zip(points, schedulers, strict=True)]
+    todo += [(e["name"], e["scheduler"]) for e in entries if e["kind"] == "policy"]
+    done: dict[str, dict] = {}
+    skipped = 0
+    with tqdm(total=len(todo), desc="sweep", disable=not progress, unit="point") as bar:
+        for name, scheduler in todo:
+            path = out / "points" / f"{name}.json"
+            payload = _read_point(path, name)
+            if payload is None:
+                bar.set_postfix_str(name)
+                payload = _evaluate_point(config, name, scheduler, track_list, groups)
+                io.write_json(path, payload)
+            else:
+                skipped += 1
+            done[name] = payload
+            bar.update(1)
+
+    rows = [point_row(done[p.name], "grid") for p in points]
+    for e in entries:
+        if e["kind"] == "policy":
+            rows.append(point_row(done[e["name"]], "alp"))
+        else:
+            rows.append(point_row({**e["payload"], "name": e["name"]}, "alp"))
+    payload = {
+        "config": dataclasses.asdict(config),
+        "grid": dataclasses.asdict(config.grid),
+        "points": rows,
+        "pareto": {"T": pareto_front(rows, "mean_T"), "ms": pareto_front(rows, "mean_ms_per_step")},
+        "resumed_points": skipped,
+    }
+    io.write_json(out / "sweep.json", payload)
+    io.write_text(out / "pareto.md", to_markdown(payload))
+    plot_pareto(rows, out / "pareto.png")
+    return payload
+
+
+# -- Pareto front, table, figure ------------------------------------------------------------------------------
+def pareto_front(rows: Sequence[dict], cost: str) -> list[str]:
+    """Names of the points no other point beats: reward at least as high at a cost at most as low, one strictly.
+
+    ``cost`` is a summary field (``mean_T`` or ``mean_ms_per_step``); points without a
+    finite reward are left out. Sorted by cost.
+    """
+    pts = [
+        (r["summary"][cost], r["summary"]["reward"]["mean"], r["name"])
+        for r in rows
+        if r["summary"]["reward"]["mean"] is not None and r["summary"][cost] is not None
+    ]
+    front = [
+        (c, name)
+        for c, rew, name in pts
+        if not any(c2 <= c and r2 >= rew and (c2 < c or r2 > rew) for c2, r2, _ in pts)
+    ]
+    return [name for _, name in sorted(front)]
+
+
+def _params_text(row: dict) -> str:
+    s = row["scheduler"]
+    if s["kind"] == "fixed":
+        return ", ".join(f"{k}={v:g}" for k, v in s["params"].items()) or "-"
+    seed = s.get("seed")
+    return f"{Path(s['path']).name}" + ("" if seed is None else f" (seed {seed})")
+
+
+def _f(x: float | None, fmt: str) -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def to_markdown(payload: dict) -> str:
+    """``pareto.md``: every point sorted by mean ``T``, then the Pareto fronts over mean ``T`` and ms per step."""
+    rows = sorted(payload["points"], key=lambda r: (r["summary"]["mean_T"] or 0.0, r["name"]))
+    front_T, front_ms = set(payload["pareto"]["T"]), set(payload["pareto"]["ms"])
+    c = payload["config"]
+    lines = [
+        f"# Sweep on {c['tracks']} ({c['seeds']} seed(s) per track, N={c['num_samples']}, H={c['horizon']})",
+        "",
+        "| point | method | parameters | mean T | reward (95% CI) | collision rate | goal rate | ms/step "
+        "| front (T) | front (ms) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        s = r["summary"]
+        rw = s["reward"]
+        reward = "-" if rw["mean"] is None else f"{rw['mean']:.2f} [{rw['low']:.2f}, {rw['high']:.2f}]"
+        lines.append(
+            f"| {r['name']} | {r['method']} | {_params_text(r)} | {_f(s['mean_T'], '.2f')} | {reward} | "
+            f"{s['collision_rate']:.3f} | {s['goal_rate']:.3f} | {_f(s['mean_ms_per_step'], '.2f')} | "
+            f"{'yes' if r['name'] in front_T else ''} | {'yes' if r['name'] in front_ms else ''} |"
+        )
+    by_name = {r["name"]: r for r in rows}
+    for title, names, cost, unit in (
+        ("mean T per step", payload["pareto"]["T"], "mean_T", ""),
+        ("measured ms per step", payload["pareto"]["ms"], "mean_ms_per_step", " ms"),
+    ):
+        lines += ["", f"## Pareto front: reward against {title}", ""]
+        for n in names:
+            s = by_name[n]["summary"]
+            lines.append(f"- {n}: reward {s['reward']['mean']:.2f} at {s[cost]:.2f}{unit}")
+    lines += [
+        "",
+        "Reward: the summed task reward of an episode, mean over episodes with a 95% normal interval. mean T and",
+        "ms/step: means over episodes of the per-episode means; ms/step is the measured median latency of one",
+        "compiled control step at each step's T on this machine.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+MARKERS = {"lp": "o", "vp": "s", "mppi": "^", "cem": "v"}
+ALP_MARKER, ALP_COLOUR = "*", "tab:green"
+
+
+def plot_pareto(rows: Sequence[dict], path: Path) -> None:
+    """Two panels: reward (95% CI bars) against mean ``T`` and against ms per step.
+
+    LP points joined per ``sigma_max``, VP joined by ``T``, MPPI/CEM single markers, ALP
+    stars labelled by training seed; hollow markers had no collision, filled ones are
+    coloured by the collision rate.
+    """
+    plt = common.pyplot()
+    from matplotlib.colors import Normalize
+
+    rates = [r["summary"]["collision_rate"] for r in rows]
+    norm = Normalize(0.0, max([*rates, 1e-3]))
+    cmap = plt.get_cmap("viridis")
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharey=True, layout="constrained")
+    grid = [r for r in rows if r["kind"] == "grid"]
+    lp_sigmas = sorted({r["scheduler"]["params"]["sigma_max"] for r in grid if r["scheduler"]["method"] == "lp"})
+    reds = plt.get_cmap("Reds")
+
+    def lp_colour(sigma: float):
+        k = lp_sigmas.index(sigma)
+        return reds(0.35 + 0.65 * k / max(1, len(lp_sigmas) - 1))
+
+    def draw(ax, r, x, colour, marker, size=50):
+        s = r["summary"]
+        rw = s["reward"]
+        if rw["mean"] is None or x is None:
+            return
+        ax.errorbar(
+            x, rw["mean"], yerr=[[rw["mean"] - rw["low"]], [rw["high"] - rw["mean"]]], fmt="none", ecolor=colour, lw=1
+        )
+        face = "none" if s["collision_rate"] == 0 else cmap(norm(s["collision_rate"]))
+        ax.scatter(x, rw["mean"], marker=marker, s=size, facecolors=face, edgecolors=colour, linewidths=1.3, zorder=3)
+
+    for ax, cost, xlabel in (
+        (axes[0], "mean_T", "mean T per step (noise levels)"),
+        (axes[1], "mean_ms_per_step", "measured ms per control step"),
+    ):
+        lines = []
+        for sigma in lp_sigmas:
+            lines.append(
+                (
+                    [
+                        r
+                        for r in grid
+                        if r["scheduler"]["method"] == "lp" and r["scheduler"]["params"]["sigma_max"] == sigma
+                    ],
+                    lp_colour(sigma),
+                    f"LP-MBD sigma_max={sigma:g}",
+                    "o",
+                )
+            )
+        lines.append(
+            ([r for r in grid if r["scheduler"]["method"] == "vp"], methods.get_spec("vp").colour, "VP-MBD", "s")
+        )
+        for members, colour, label, marker in lines:
+            members = sorted(
+                (r for r in members if r["summary"]["reward"]["mean"] is not None), key=lambda r: r["summary"][cost]
+            )
+            if not members:
+                continue
+            ax.plot(
+                [r["summary"][cost] for r in members],
+                [r["summary"]["reward"]["mean"] for r in members],
+                "-",
+                color=colour,
+                lw=1,
+                alpha=0.8,
+                label=label,
+            )
+            for r in members:
+                draw(ax, r, r["summary"][cost], colour, marker)
+        for name in ("mppi", "cem"):
+            spec = methods.get_spec(name)
+            for r in grid:
+                if r["scheduler"]["method"] == name:
+                    draw(ax, r, r["summary"][cost], spec.colour, MARKERS[name], 70)
+                    ax.scatter(
+                        [], [], marker=MARKERS[name], facecolors="none", edgecolors=spec.colour, label=spec.label
+                    )
+        alp = [r for r in rows if r["kind"] == "alp"]
+        for r in alp:
+            draw(ax, r, r["summary"][cost], ALP_COLOUR, ALP_MARKER, 160)
+            seed = r["scheduler"].get("seed")
+            text = r["name"] if seed is None else f"seed {seed}"
+            if r["summary"]["reward"]["mean"] is not None and r["summary"][cost] is not None:
+                ax.annotate(
+                    text,
+                    (r["summary"][cost], r["summary"]["reward"]["mean"]),
+                    xytext=(5, 5),
+                    textcoords="offset points",
+                    fontsize=7,
+                    color=ALP_COLOUR,
+                )
+        if alp:
+            ax.scatter(
+                [], [], marker=ALP_MARKER, s=100, facecolors="none", edgecolors=ALP_COLOUR, label=alp[0]["method"]
+            )
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("mean episode reward (95% CI)")
+    axes[0].legend(fontsize=7, loc="lower right")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=list(axes), label="collision rate (hollow marker: none)", fraction=0.04, pad=0.02)
+    fig.suptitle("Reward against compute: fixed schedules and ALP")
+    common.save_figure(fig, path)
+
+
+def format_summary(payload: dict) -> str:
+    """The point count and the Pareto fronts."""
+    by_name = {r["name"]: r for r in payload["points"]}
+
+    def front(names: list[str], cost: str) -> str:
+        return ", ".join(f"{n} ({by_name[n]['summary'][cost]:.2f})" for n in names) or "-"
+
+    return "\n".join(
+        [
+            f"sweep: {len(payload['points'])} points ({payload['resumed_points']} resumed from earlier runs)",
+            f"Pareto front over mean T: {front(payload['pareto']['T'], 'mean_T')}",
+            f"Pareto front over ms/step: {front(payload['pareto']['ms'], 'mean_ms_per_step')}",
+        ]
+    )
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    policies = tuple(p.strip() for p in args.policies.split(",") if p.strip()) if args.policies else ()
+    config = SweepConfig(
+        tracks=args.tracks,
+        seeds=args.seeds,
+        seed=args.seed,
+        policies=policies,
+        quick=args.quick,
+        num_samples=args.samples,
+        horizon=args.horizon,
+        batch=args.batch,
+    )
+    out = common.out_dir(args, "sweep")
+    payload = run(config, out, progress=not args.quiet)
+    print(format_summary(payload))
+    print(f"results: {out / 'sweep.json'}, {out / 'pareto.md'}\nfigure:  {out / 'pareto.png'}")
+    return 0
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, sizes, ``--quiet``, ``--out``)."""
+    p = subparsers.add_parser("sweep", help="the LP/VP/MPPI/CEM schedule grid on the test tracks and its Pareto front")
+    p.add_argument("--tracks", default=evaluate.TEST_GROUP, help="track groups as for evaluate [test]")
+    p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
+    p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
+    p.add_argument("--policies", default=None, metavar="DIR,...", help="evaluate output or policy folders (ALP points)")
+    p.add_argument("--quick", action="store_true", help="a tiny grid (8 points), for tests")
+    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
+    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    p.add_argument("--batch", type=int, default=evaluate.DEFAULT_BATCH, help="episodes per compiled batch [26]")
+    common.add_run_args(p, "sweep")
+    p.set_defaults(func=_cmd)

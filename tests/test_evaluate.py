@@ -1,0 +1,308 @@
+"""``alpmbd evaluate`` and ``alpmbd sweep``: batched episodes equal to single ones, the policy path,
+measured latency, bad input (one sentence, exit 2, no folder), the sweep's resume and figure.
+
+Tiny sizes throughout (N = 8, H = 8, two short JSON tracks), so every test runs in seconds
+on a CPU; the batched evaluation compiles once per module (its functions are cached).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from alpmbd import cli, mpc, validation
+from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
+from alpmbd.adaptive.policy_io import save_policy
+from alpmbd.adaptive.spaces import ALPSpace
+from alpmbd.experiments import evaluate, sweep
+from alpmbd.tasks import track_io, tracks, vehicle
+
+SIZES = {"num_samples": 8, "horizon": 8}
+CLI_SIZES = ["--samples", "8", "--horizon", "8", "--quiet"]
+FIELDS = {
+    "track",
+    "track_index",
+    "group",
+    "seed",
+    "reward",
+    "collision_steps",
+    "reached_goal",
+    "steps",
+    "nonfinite",
+    "mean_T",
+    "mean_sigma_max",
+    "ms_per_step",
+}
+
+ROAD = tracks.Track(
+    name="road",
+    start=(0.0, 0.0, 0.0),
+    segments=((6.0, 0.0),),
+    obstacles=(tracks.Obstacle(3.0, 1.6, 0.4, 0.3, 0.0), tracks.Obstacle(5.0, -1.8, 0.3, 0.3, 0.0)),
+)
+"""A short straight, two small obstacles beside the path."""
+BLOCKED = tracks.Track(
+    name="blocked",
+    start=(0.0, 0.0, 0.0),
+    segments=((4.0, 0.0), (4.0, 0.1)),
+    obstacles=(tracks.Obstacle(2.2, 0.0, 1.0, 10.0, 0.0),),
+)
+"""An obstacle across the whole road 1.2 m ahead of the start: braking from 3 m/s needs 1.5 m, so it is hit."""
+
+
+@pytest.fixture(scope="module")
+def track_files(tmp_path_factory) -> str:
+    """``--tracks`` of the two JSON track files."""
+    folder = tmp_path_factory.mktemp("tracks")
+    return ",".join(str(track_io.save_track(t, folder / f"{t.name}.json")) for t in (ROAD, BLOCKED))
+
+
+@pytest.fixture(scope="module")
+def pair(track_files):
+    """LP (T = 3) on both tracks, 2 seeds each, batches of 3 (the second batch padded)."""
+    track_list, groups = evaluate.resolve_tracks(track_files)
+    scheduler = evaluate.fixed_scheduler("lp", 3, {"sigma_max": 1.0}, num_samples=8)
+    result = evaluate.evaluate_episodes(track_list, scheduler, groups=groups, seeds=2, seed=5, horizon=8, batch=3)
+    return track_list, scheduler, result
+
+
+@pytest.fixture(scope="module")
+def policy_dir(tmp_path_factory) -> Path:
+    """A tiny untrained ALP policy (T in 2..4) saved with a paper-observation training config."""
+    folder = tmp_path_factory.mktemp("policy") / "alp-tiny"
+    task = vehicle.make_task(ROAD)
+    policy = SchedulerPolicy(ALPSpace(T_min=2, T_max=4), PolicyConfig.for_task(task, hidden=(8,)))
+    save_policy(folder, policy, policy.init(jax.random.key(0)), {"seed": 7, "train_config": {"observation": "paper"}})
+    return folder
+
+
+def test_batched_records_equal_each_episode_run_alone(pair):
+    track_list, scheduler, result = pair
+    records = result["episodes"]
+    assert [(r["track"], r["seed"]) for r in records] == [("road", 5), ("road", 6), ("blocked", 5), ("blocked", 6)]
+    assert result["batch"] == 3 and result["num_steps"] == max(vehicle.make_task(t).max_steps for t in track_list)
+    config = mpc.MPCConfig(horizon=8, sampler=scheduler.method.config)
+    for index, track in enumerate(track_list):
+        task = vehicle.make_task(track)  # its own padding and step limit
+
+        @jax.jit
+        def alone(key, task=task):
+            return mpc.run_episode(task, config, key, task.reset(), task.max_steps, 3, scheduler.method.schedule)
+
+        for r in (r for r in records if r["track_index"] == index):
+            e = alone(jax.random.fold_in(jax.random.key(r["seed"]), index))
+            valid = np.asarray(e.valid)
+            assert r["steps"] == int(valid.sum())
+            assert r["reward"] == pytest.approx(float(jnp.sum(jnp.where(e.valid, e.metrics.reward, 0.0))), rel=1e-6)
+            assert r["collision_steps"] == int(np.sum(np.asarray(e.metrics.collision) & valid))
+            assert r["reached_goal"] == bool(e.states.reached_goal[-1]) and not r["nonfinite"]
+            assert r["mean_T"] == 3.0 and r["mean_sigma_max"] == pytest.approx(1.0)
+    latency = result["latency_ms"]
+    assert list(latency) == ["3"] and latency["3"]["calls"] >= 20 and latency["3"]["median_ms"] > 0
+    assert all(r["ms_per_step"] == latency["3"]["median_ms"] for r in records)
+
+
+def test_a_road_blocked_across_its_width_runs_and_reports_collisions(pair):
+    _, scheduler, result = pair
+    blocked = [r for r in result["episodes"] if r["track"] == "blocked"]
+    assert blocked and all(r["collision_steps"] > 0 and r["reward"] is not None for r in blocked)
+    payload = evaluate.summary_payload(scheduler, result)
+    assert payload["groups"][next(g for g in payload["groups"] if g.endswith("blocked.json"))]["collision_rate"] == 1.0
+    assert payload["summary"]["collision_rate"] >= 0.5 and payload["summary"]["episodes"] == 4
+    reward = payload["summary"]["reward"]
+    assert reward["low"] <= reward["mean"] <= reward["high"] and reward["n"] == 4
+
+
+def test_cli_evaluate_writes_the_records_the_api_gives(track_files, pair, tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--method", "lp", "--T", "3", "--sigma-max", "1", "--tracks", track_files]
+    assert cli.main([*argv, "--seeds", "2", "--seed", "5", "--batch", "3", *CLI_SIZES, "--out", str(out)]) == 0
+    stdout = capsys.readouterr().out.splitlines()
+    assert stdout[0].startswith("LP-MBD (T=3, sigma_max=1) on ") and "4 episodes" in stdout[0]
+    assert "ms/step (measured)" in stdout[0]
+    records = json.loads((out / "episodes.json").read_text())["episodes"]
+    assert len(records) == 4 and all(set(r) == FIELDS for r in records)
+    mine = [{k: v for k, v in r.items() if k != "ms_per_step"} for r in records]
+    api = [{k: v for k, v in r.items() if k != "ms_per_step"} for r in pair[2]["episodes"]]
+    assert mine == api  # the same episodes, whichever way they are run
+    summary = json.loads((out / "summary.json").read_text())
+    described = summary["scheduler"]
+    assert described == {
+        "kind": "fixed",
+        "method": "lp",
+        "T": 3,
+        "params": {"sigma_max": 1.0},
+        "sigma_max": described["sigma_max"],
+    }
+    assert described["sigma_max"] == pytest.approx(1.0)
+    assert set(summary["wall_s"]) == {"compile", "episodes", "latency", "total"} and len(summary["groups"]) == 2
+    assert json.loads((out / "config.json").read_text())["tracks"] == track_files
+
+
+def test_policy_path_chooses_T_in_range_with_a_measured_latency_per_T(track_files, policy_dir, tmp_path):
+    config = evaluate.EvaluateConfig(policy=str(policy_dir), tracks=track_files, batch=2, **SIZES)
+    payload = evaluate.run(config, tmp_path / "alp", progress=False)
+    assert payload["method"] == "ALP-MBD" and payload["scheduler"]["seed"] == 7
+    assert payload["scheduler"]["observation"] == "paper"
+    records = json.loads((tmp_path / "alp" / "episodes.json").read_text())["episodes"]
+    assert len(records) == 2 and all(set(r) == FIELDS for r in records)
+    assert all(2.0 <= r["mean_T"] <= 4.0 and r["steps"] > 0 and r["ms_per_step"] > 0 for r in records)
+    latency = payload["latency_ms"]
+    assert latency and set(latency) <= {"2", "3", "4"}
+    assert all(row["source"] == "measured" and row["calls"] >= 20 for row in latency.values())
+    assert min(r["median_ms"] for r in latency.values()) <= min(r["ms_per_step"] for r in records)
+
+
+def test_observation_differing_from_the_policys_is_an_error_naming_both(track_files, policy_dir, tmp_path):
+    config = evaluate.EvaluateConfig(policy=str(policy_dir), observation="preview", tracks=track_files, **SIZES)
+    with pytest.raises(validation.InputError, match="--observation preview differs from the observation 'paper'"):
+        evaluate.run(config, tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()
+    old = {"seed": 1}  # a file without train_config: paper
+    assert evaluate.policy_observation(old) == "paper"
+    assert evaluate.policy_observation({"train_config": {"observation": "preview"}}) == "preview"
+
+
+@pytest.fixture
+def bad_track_file(tmp_path) -> str:
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"name": "bad", "segments": [[5.0, 0.0]]}))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "--method", "lp", "--tracks", "moon"], "tracks must be test, s, oval, eight or a path ending"),
+        (["evaluate", "--method", "lp", "--tracks", "BAD"], "field 'start' is missing"),
+        (["evaluate", "--method", "lp", "--tracks", "s,no/such.json"], "does not exist"),
+        (["evaluate", "--method", "lp", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
+        (["evaluate", "--method", "lp", "--policy", "POLICY"], "exactly one of --policy DIR and --method"),
+        (["evaluate", "--tracks", "s"], "got neither."),
+        (["evaluate", "--policy", "no/such/policy"], "policy folder no/such/policy does not exist"),
+        (["evaluate", "--policy", "POLICY", "--observation", "preview"], "differs from the observation 'paper'"),
+        (["evaluate", "--policy", "POLICY", "--T", "5"], "apply to --method, not --policy"),
+        (["evaluate", "--method", "vp", "--sigma-max", "1"], "--sigma-max applies to --method lp, not vp."),
+        (["evaluate", "--method", "lp", "--sigma-max", "-1"], "sigma_max must be finite and > 0, got -1."),
+        (["evaluate", "--method", "xyz"], "method must be one of"),
+        (["sweep", "--tracks", "moon"], "tracks must be test, s, oval, eight"),
+        (["sweep", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
+        (["sweep", "--tracks", "s", "--policies", "no/such/dir"], "is neither an alpmbd evaluate folder"),
+    ],
+)
+def test_bad_input_is_one_sentence_exit_2_and_no_folder(argv, message, bad_track_file, policy_dir, tmp_path, capsys):
+    argv = [bad_track_file if a == "BAD" else str(policy_dir) if a == "POLICY" else a for a in argv]
+    out = tmp_path / "out"
+    assert cli.main([*argv, "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+# -- the sweep ----------------------------------------------------------------------------------
+def _fake_evaluate(calls: list):
+    """A stand-in for evaluate_episodes: records from the scheduler's T and sigma_max (no compile)."""
+
+    def fake(track_list, scheduler, *, groups=None, seeds=1, seed=0, **_):
+        calls.append(scheduler)
+        fixed = isinstance(scheduler, evaluate.FixedScheduler)
+        T = scheduler.T if fixed else 3
+        sigma = scheduler.params.get("sigma_max", 1.0) if fixed else 1.0
+        records = [
+            {
+                "track": t.name,
+                "track_index": i,
+                "group": (groups or [t.name] * len(track_list))[i],
+                "seed": seed + j,
+                "reward": -10.0 / T - abs(sigma - 1.0) - 0.1 * j,
+                "collision_steps": int(sigma < 1.0),
+                "reached_goal": True,
+                "steps": 30,
+                "nonfinite": False,
+                "mean_T": float(T),
+                "mean_sigma_max": sigma,
+                "ms_per_step": 0.5 * T,
+            }
+            for i, t in enumerate(track_list)
+            for j in range(seeds)
+        ]
+        return {
+            "episodes": records,
+            "latency_ms": {str(T): {"median_ms": 0.5 * T, "calls": 20, "source": "measured"}},
+            "wall_s": {"compile": 0.0, "episodes": 0.0, "latency": 0.0, "total": 0.0},
+            "num_steps": 30,
+            "batch": 2,
+            "num_episodes": len(records),
+            "backend": "cpu",
+        }
+
+    return fake
+
+
+def test_sweep_resumes_finished_points_and_writes_the_front(track_files, policy_dir, tmp_path, monkeypatch):
+    calls: list = []
+    monkeypatch.setattr(evaluate, "evaluate_episodes", _fake_evaluate(calls))
+    out = tmp_path / "sweep"
+    config = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(policy_dir),), **SIZES)
+    payload = sweep.run(config, out, progress=False)
+    grid = sweep.grid_points(sweep.QUICK_GRID)
+    assert len(calls) == len(grid) + 1 == 9 and payload["resumed_points"] == 0
+    assert sorted(p.name for p in (out / "points").iterdir()) == sorted(
+        [f"{p.name}.json" for p in grid] + ["alp0-alp-tiny.json"]
+    )
+    names = [p["name"] for p in payload["points"]]
+    assert names[:4] == ["lp-sigma0.5-T3", "lp-sigma0.5-T5", "lp-sigma1.8-T3", "lp-sigma1.8-T5"]
+    assert names[4:] == ["vp-T3", "vp-T5", "mppi-T3", "cem-T3", "alp0-alp-tiny"]
+    assert payload["points"][-1]["kind"] == "alp" and payload["points"][-1]["scheduler"]["seed"] == 7
+    # reward -10/T - |sigma - 1|: the T=5 points with sigma 1 (VP/ALP have sigma 1 here) dominate
+    assert set(payload["pareto"]["T"]) <= set(names) and "vp-T5" in payload["pareto"]["T"]
+    assert (out / "pareto.png").stat().st_size > 10_000
+    md = (out / "pareto.md").read_text()
+    assert md.count("| lp-sigma") == 4 and "## Pareto front: reward against mean T per step" in md
+    assert json.loads((out / "sweep.json").read_text())["points"][0]["summary"]["episodes"] == 2
+
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()}
+    (out / "points" / "vp-T5.json").unlink()
+    calls.clear()
+    again = sweep.run(config, out, progress=False)
+    assert [s.T for s in calls] == [5] and again["resumed_points"] == len(grid)  # only the deleted point
+    assert all((out / "points" / n).stat().st_mtime_ns == t for n, t in mtimes.items() if n != "vp-T5.json")
+    assert again["points"] == payload["points"]
+
+    with pytest.raises(validation.InputError, match=r"holds a sweep with seeds=1, this run has seeds=2"):
+        sweep.run(sweep.SweepConfig(tracks=track_files, quick=True, seeds=2, **SIZES), out, progress=False)
+
+
+def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track_files, tmp_path, monkeypatch):
+    monkeypatch.setattr(evaluate, "evaluate_episodes", _fake_evaluate([]))
+    folder = tmp_path / "eval-alp"
+    for name, payload in (
+        (
+            "config.json",
+            {"tracks": track_files, "seeds": 1, "seed": 0, "num_samples": 8, "horizon": 8, "temperature": 0.1},
+        ),
+        (
+            "summary.json",
+            {
+                "method": "ALP-MBD",
+                "scheduler": {"kind": "policy", "path": "p/alp-s", "seed": 3},
+                "summary": evaluate.summarize(_fake_evaluate([])([ROAD], None)["episodes"]),
+                "latency_ms": {},
+                "wall_s": {},
+            },
+        ),
+    ):
+        (folder / name).parent.mkdir(exist_ok=True)
+        (folder / name).write_text(json.dumps(payload))
+    config = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(folder),), **SIZES)
+    payload = sweep.run(config, tmp_path / "s1", progress=False)
+    assert payload["points"][-1]["name"] == "alp0-eval-alp" and payload["points"][-1]["scheduler"]["seed"] == 3
+    other = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(folder),), num_samples=16, horizon=8)
+    with pytest.raises(validation.InputError, match="has num_samples=8, the sweep num_samples=16"):
+        sweep.run(other, tmp_path / "s2", progress=False)
+    assert not (tmp_path / "s2").exists()
