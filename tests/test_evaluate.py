@@ -286,6 +286,7 @@ def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track
             "config.json",
             {"tracks": track_files, "seeds": 1, "seed": 0, "num_samples": 8, "horizon": 8, "temperature": 0.1},
         ),
+        ("episodes.json", {"method": "ALP-MBD", "episodes": _fake_evaluate([])([ROAD], None)["episodes"]}),
         (
             "summary.json",
             {
@@ -302,6 +303,9 @@ def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track
     config = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(folder),), **SIZES)
     payload = sweep.run(config, tmp_path / "s1", progress=False)
     assert payload["points"][-1]["name"] == "alp0-eval-alp" and payload["points"][-1]["scheduler"]["seed"] == 3
+    (alp,) = payload["target"]["policies"]  # the target check pairs its episodes with the fixed points
+    assert alp["name"] == "alp0-eval-alp" and alp["compared"]
+    assert all(c["difference"]["n"] >= 1 for c in alp["compared"])
     other = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(folder),), num_samples=16, horizon=8)
     with pytest.raises(validation.InputError, match="has num_samples=8, the sweep num_samples=16"):
         sweep.run(other, tmp_path / "s2", progress=False)

@@ -127,7 +127,7 @@ def test_tiny_ppo_on_random_tracks_improves_the_augmented_return():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"track": "moon"}, "track must be one of s, oval, eight or a path ending in .json; got 'moon'"),
+        ({"track": "moon"}, "track must be one of s, oval, eight, gen-<seed> or a path ending in .json; got 'moon'"),
         ({"observation": "lidar"}, "observation must be one of paper, preview"),
         ({"train_tracks": 0}, "train_tracks must be"),
     ],

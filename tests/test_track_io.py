@@ -32,7 +32,7 @@ def test_json_round_trip_is_exact(track, tmp_path):
 def test_resolve_track_takes_names_and_json_paths_only():
     for name, track in tracks.TRACKS.items():
         assert track_io.resolve_track(name) is track
-    with pytest.raises(InputError, match="one of s, oval, eight or a path ending in .json; got 'ovall'"):
+    with pytest.raises(InputError, match="one of s, oval, eight, gen-<seed> or a path ending in .json; got 'ovall'"):
         track_io.resolve_track("ovall")
 
 

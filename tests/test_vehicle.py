@@ -145,7 +145,7 @@ def test_blown_up_state_ends_the_episode_as_nonfinite():
     [
         (
             lambda: vehicle.make_task("moon"),
-            "track must be one of s, oval, eight or a path ending in .json; got 'moon'",
+            "track must be one of s, oval, eight, gen-<seed> or a path ending in .json; got 'moon'",
         ),
         (lambda: vehicle.VehicleParams(dt=0.0), "dt must be finite and > 0, got 0"),
         (lambda: vehicle.VehicleParams(accel_bounds=(1.0, -1.0)), "accel_bounds need low < high"),

@@ -47,6 +47,15 @@ def policy_config_from_dict(payload: dict) -> PolicyConfig:
     return PolicyConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in payload.items()})
 
 
+def observation_kind(meta: dict) -> str:
+    """The observation a saved policy was trained on: ``meta["observation"]``, else its training
+    config's ``observation``, else ``paper`` (every policy written before the field existed)."""
+    if isinstance(meta.get("observation"), str):
+        return meta["observation"]
+    train = meta.get("train_config")
+    return str(train.get("observation", "paper")) if isinstance(train, dict) else "paper"
+
+
 def save_policy(directory: str | Path, policy: SchedulerPolicy, params: Any, meta: dict) -> None:
     """Write ``policy.npz`` and ``policy.json`` (``meta``: training config, seed, iteration...)."""
     directory = Path(directory)

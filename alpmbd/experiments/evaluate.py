@@ -41,7 +41,7 @@ import numpy as np
 from alpmbd import io, methods, mpc, sampler, schedules, validation
 from alpmbd.adaptive.controller import AdaptiveController, choose_schedule
 from alpmbd.adaptive.policy import SchedulerPolicy
-from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
 from alpmbd.experiments import common
 from alpmbd.tasks import track_gen, track_io, vehicle
@@ -132,10 +132,7 @@ class PolicyScheduler:
 Scheduler = FixedScheduler | PolicyScheduler
 
 
-def policy_observation(meta: dict) -> str:
-    """The observation kind a saved policy was trained on (``train_config["observation"]``; missing: ``paper``)."""
-    train = meta.get("train_config") or {}
-    return str(train.get("observation", "paper")) if isinstance(train, dict) else "paper"
+policy_observation = observation_kind
 
 
 def fixed_scheduler(

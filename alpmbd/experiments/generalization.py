@@ -24,7 +24,7 @@ from alpmbd import io, validation
 from alpmbd.adaptive.policy_io import load_policy
 from alpmbd.experiments import adaptive_run, common, table2
 from alpmbd.policies import SHIPPED_POLICY
-from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks import track_io
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,7 +46,7 @@ class GeneralizationConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_positive("near_m", self.near_m)
 
@@ -84,7 +84,11 @@ def analyse(episodes: list[dict], near_m: float) -> dict:
 def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     """Drive, analyse and write the files into ``out``."""
     t2 = table2.Table2Config(policy=config.policy, track=config.track, seeds=config.seeds, seed=config.seed)
-    load_policy(config.policy)  # fail early on a bad policy folder, before anything is written
+    _, _, meta = load_policy(config.policy)  # fail early on a bad policy folder, before anything is written
+    trained = (meta.get("train_config") or {}).get("track", "s")
+    trained_on = (
+        f"{meta['train_config'].get('train_tracks')} generated tracks" if trained == "random" else f"'{trained}'"
+    )
     out = Path(out)
     io.write_json(out / "config.json", dataclasses.asdict(config))
     row, episodes = table2.run_adaptive(t2, config.track, progress)
@@ -107,10 +111,10 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     }
     io.write_json(out / "generalization.json", payload)
     adaptive_run.plot_choices(
-        tracks_lib.TRACKS[config.track],
+        track_io.resolve_track(config.track),
         episodes[0],
         out / "generalization.png",
-        f"{row['method']} (trained on 's') on unseen '{config.track}'",
+        f"{row['method']} (trained on {trained_on}) on unseen '{config.track}'",
     )
     return payload
 
@@ -157,7 +161,7 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser("generalize", help="the S-trained ALP policy on an unseen track (oval)")
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
-    p.add_argument("--track", default="oval", help="track [oval]")
+    p.add_argument("--track", default="oval", help="oval, s, eight, gen-<seed> or FILE.json [oval]")
     p.add_argument("--seeds", type=int, default=1, help="episodes >= 1 [1]")
     common.add_run_args(p, "generalize")
     p.set_defaults(func=_cmd)

@@ -14,7 +14,9 @@ than the folder's ``config.json`` is an error (``--policies`` may change between
 Writes ``sweep.json`` (every point's summary), ``pareto.png`` (mean episode reward with
 its 95% interval against mean ``T`` per step and against the measured ms per step; hollow
 markers: no collision, else filled by the collision rate) and ``pareto.md`` (every point
-sorted by mean ``T``, then both Pareto fronts).
+sorted by mean ``T``, then both Pareto fronts, then the target check of
+:mod:`alpmbd.experiments.sweep_target`: each ALP point against every fixed schedule with
+as much compute, paired by episode; also in ``sweep.json["target"]``).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from alpmbd import io, methods, validation
-from alpmbd.experiments import common, evaluate
+from alpmbd.experiments import common, evaluate, sweep_target
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
 """LP-MBD's ``sigma_max`` values of the grid."""
@@ -172,6 +174,12 @@ def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
                     f"the evaluation in {path} has {key}={their.get(key)!r}, the sweep {key}={ours[key]!r}; "
                     "evaluate it on the sweep's episodes."
                 )
+        try:
+            summary["episodes"] = io.read_json(path / "episodes.json")["episodes"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise validation.InputError(
+                f"{path} holds no readable episodes.json (alpmbd evaluate writes one)."
+            ) from None
         return {"kind": "evaluated", "path": str(path), "payload": summary, "name": f"alp{index}-{path.name}"}
     if (path / "policy.json").is_file():
         scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
@@ -259,20 +267,21 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
             bar.update(1)
 
     rows = [point_row(done[p.name], "grid") for p in points]
+    alp_payloads = []
     for e in entries:
-        if e["kind"] == "policy":
-            rows.append(point_row(done[e["name"]], "alp"))
-        else:
-            rows.append(point_row({**e["payload"], "name": e["name"]}, "alp"))
+        alp_payloads.append(done[e["name"]] if e["kind"] == "policy" else {**e["payload"], "name": e["name"]})
+        rows.append(point_row(alp_payloads[-1], "alp"))
+    target = sweep_target.target_check([done[p.name] for p in points], alp_payloads)
     payload = {
         "config": dataclasses.asdict(config),
         "grid": dataclasses.asdict(config.grid),
         "points": rows,
         "pareto": {"T": pareto_front(rows, "mean_T"), "ms": pareto_front(rows, "mean_ms_per_step")},
         "resumed_points": skipped,
+        "target": target,
     }
     io.write_json(out / "sweep.json", payload)
-    io.write_text(out / "pareto.md", to_markdown(payload))
+    io.write_text(out / "pareto.md", to_markdown(payload) + "\n" + sweep_target.to_markdown(target))
     plot_pareto(rows, out / "pareto.png")
     return payload
 

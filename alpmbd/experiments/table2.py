@@ -22,12 +22,11 @@ import numpy as np
 
 from alpmbd import io, methods, mpc, sampler, validation
 from alpmbd.adaptive.controller import AdaptiveController
-from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
 from alpmbd.experiments import adaptive_run, common, vehicle_tracking
 from alpmbd.policies import SHIPPED_POLICY
-from alpmbd.tasks import tracks as tracks_lib
-from alpmbd.tasks import vehicle
+from alpmbd.tasks import track_io, vehicle
 
 PAPER_TABLE2 = [
     {"method": "VP-MBD", "T": "17", "sigma_max": "-", "reward": "-3498 ± 116", "runtime_ms": "38.3"},
@@ -73,7 +72,7 @@ class Table2Config:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("T", self.T, 2)
 
@@ -86,7 +85,7 @@ def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tup
     from tqdm import tqdm
 
     policy, params, meta = load_policy(config.policy)
-    task = vehicle.make_task(track)
+    task = vehicle.make_task(track, observation=observation_kind(meta))
     mpc_config = mpc.MPCConfig(
         horizon=config.horizon,
         sampler=sampler.SamplerConfig(num_samples=config.num_samples, temperature=config.temperature),
@@ -220,7 +219,7 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
     io.write_json(out / "table2.json", payload)
     io.write_text(out / "table2.md", to_markdown(payload))
     adaptive_run.plot_choices(
-        tracks_lib.TRACKS[config.track], episodes[0], out / "table2.png", f"{adaptive} on '{config.track}', seed 0"
+        track_io.resolve_track(config.track), episodes[0], out / "table2.png", f"{adaptive} on '{config.track}', seed 0"
     )
     return payload
 
@@ -244,7 +243,7 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd table2`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser("table2", help="the paper's Table II: VP-MBD, LP-MBD and ALP-MBD on the S track")
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
-    p.add_argument("--track", default="s", help="track [s]")
+    p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
     p.add_argument("--seeds", type=int, default=5, help="episodes per method >= 1 [5]")
     common.add_run_args(p, "table2")
     p.set_defaults(func=_cmd)

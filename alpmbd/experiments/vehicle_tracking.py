@@ -20,8 +20,8 @@ import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
 from alpmbd.experiments import common
+from alpmbd.tasks import track_io, vehicle
 from alpmbd.tasks import tracks as tracks_lib
-from alpmbd.tasks import vehicle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,7 +58,7 @@ class VehicleRunConfig:
 
     def __post_init__(self) -> None:
         validation.check_choice("method", self.method, methods.method_names())
-        validation.check_choice("track", self.track, tuple(tracks_lib.TRACKS))
+        track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("T", self.T, 2)
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("H (horizon)", self.horizon, 1)
@@ -187,7 +187,7 @@ def draw_track(ax, track: tracks_lib.Track) -> None:
 def plot(payload: dict, episodes: list[dict], path: Path) -> None:
     """Track, obstacle, every seed's driven trajectory, start and goal points."""
     plt = common.pyplot()
-    track = tracks_lib.TRACKS[payload["track"]]
+    track = track_io.resolve_track(payload["track"])
     fig, ax = plt.subplots(figsize=(7, 6))
     draw_track(ax, track)
     for i, e in enumerate(episodes):
@@ -207,7 +207,7 @@ def animate(payload: dict, episode: dict, path: Path, every: int = 3) -> None:
     from matplotlib.patches import Rectangle
     from matplotlib.transforms import Affine2D
 
-    track = tracks_lib.TRACKS[payload["track"]]
+    track = track_io.resolve_track(payload["track"])
     params = payload["task"]
     fig, ax = plt.subplots(figsize=(5, 4.5))
     draw_track(ax, track)
@@ -294,7 +294,7 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd vehicle`` (method, track, schedule parameters, seeds, sizes, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser("vehicle", help="receding-horizon vehicle tracking with a fixed-schedule method")
     p.add_argument("--method", default="lp", help="vp, lp, mppi or cem [lp]")
-    p.add_argument("--track", default="s", help="s, oval or eight [s]")
+    p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
     p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
     p.add_argument("--sigma-max", type=float, default=schedules.DEFAULT_SIGMA_MAX, help="LP top std > 0 [1.8]")
     p.add_argument("--beta0", type=float, default=schedules.DEFAULT_BETA0, help="VP first beta [1e-4]")

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import io, validation
-from alpmbd.tasks import tracks
+from alpmbd.tasks import track_gen, tracks
 
 Array = jax.Array
 FIELDS = ("name", "start", "segments", "obstacles")
@@ -143,14 +143,17 @@ def load_track(path: str | Path) -> tracks.Track:
 
 
 def resolve_track(spec: str | Path) -> tracks.Track:
-    """A registered track (``s``, ``oval``, ``eight``) by name, or a track file whose path ends in ``.json``."""
+    """A track by name: registered (``s``, ``oval``, ``eight``), generated (``gen-<seed>``,
+    :func:`alpmbd.tasks.track_gen.track_from_seed`), or a track file whose path ends in ``.json``."""
     text = str(spec)
     if text in tracks.TRACKS:
         return tracks.TRACKS[text]
     if text.lower().endswith(".json"):
         return load_track(text)
+    if text.startswith("gen-") and text[4:].isdigit():
+        return track_gen.track_from_seed(int(text[4:]))
     raise validation.InputError(
-        f"track must be one of {', '.join(tracks.TRACKS)} or a path ending in .json; got {text!r}."
+        f"track must be one of {', '.join(tracks.TRACKS)}, gen-<seed> or a path ending in .json; got {text!r}."
     )
 
 
