@@ -7,6 +7,7 @@ on a CPU; the batched evaluation compiles once per module (its functions are cac
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -310,3 +311,26 @@ def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track
     with pytest.raises(validation.InputError, match="has num_samples=8, the sweep num_samples=16"):
         sweep.run(other, tmp_path / "s2", progress=False)
     assert not (tmp_path / "s2").exists()
+
+
+def test_sweep_retime_remeasures_every_grid_point_and_rewrites_its_ms_per_step(track_files, tmp_path, monkeypatch):
+    monkeypatch.setattr(evaluate, "evaluate_episodes", _fake_evaluate([]))
+    out = tmp_path / "sweep"
+    config = sweep.SweepConfig(tracks=track_files, quick=True, **SIZES)
+    sweep.run(config, out, progress=False)
+    before = json.loads((out / "points" / "lp-sigma0.5-T3.json").read_text())
+    measured: list = []
+
+    def fake_latency(task, scheduler, mpc_config, track, calls, seed):
+        measured.append((scheduler.method.name, scheduler.T, mpc_config.horizon, calls))
+        return {scheduler.T: {"median_ms": 100.0 + scheduler.T, "calls": calls, "source": "measured"}}
+
+    monkeypatch.setattr(evaluate, "fixed_latency", fake_latency)
+    payload = sweep.run(dataclasses.replace(config, retime=True), out, progress=False)
+    assert len(measured) == len(sweep.grid_points(sweep.QUICK_GRID)) and {m[2] for m in measured} == {8}
+    after = json.loads((out / "points" / "lp-sigma0.5-T3.json").read_text())
+    assert before["summary"]["mean_ms_per_step"] != 103.0 and after["summary"]["mean_ms_per_step"] == 103.0
+    assert {e["ms_per_step"] for e in after["episodes"]} == {103.0} and "retimed" in after
+    assert after["summary"]["reward"] == before["summary"]["reward"]  # only the timing changes
+    row = next(r for r in payload["points"] if r["name"] == "lp-sigma0.5-T3")
+    assert row["summary"]["mean_ms_per_step"] == 103.0

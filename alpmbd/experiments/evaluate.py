@@ -265,6 +265,29 @@ def _index(tree: Any, *idx: int) -> Any:
     return jax.tree_util.tree_map(lambda a: a[idx], tree)
 
 
+def fixed_latency(
+    task: vehicle.VehicleTask,
+    scheduler: FixedScheduler,
+    config: mpc.MPCConfig,
+    track: track_io.TrackData,
+    calls: int = MIN_LATENCY_CALLS,
+    seed: int = 0,
+) -> dict[int, dict]:
+    """``{T: {"median_ms", "calls", "source"}}``: a fixed method's compiled per-step call at the start of ``track``.
+
+    The median of ``calls`` calls after the compile (on this machine, now: time it with
+    nothing else running).
+    """
+    keys = list(jax.random.split(jax.random.key(seed), calls + 1))
+    ctrl = _controller(task, config)
+    state = task.reset(track=track)
+    plan = ctrl.initial_plan()
+    T, schedule = scheduler.T, scheduler.method.schedule
+    jax.block_until_ready(ctrl(keys[-1], state, plan, T, schedule)[0])  # compile
+    ms = _median_call_ms(lambda i: ctrl(keys[i], state, plan, T, schedule), calls)
+    return {T: {"median_ms": ms, "calls": calls, "source": "measured"}}
+
+
 def _measure_latency(
     task: vehicle.VehicleTask,
     scheduler: Scheduler,
@@ -278,15 +301,8 @@ def _measure_latency(
 ) -> dict[int, dict]:
     """``{T: {"median_ms", "calls", "source"}}`` of one compiled per-step controller call for every used ``T``."""
     keys = list(jax.random.split(jax.random.key(seed), calls + 1))
-    first = _index(stacked, 0)
     if isinstance(scheduler, FixedScheduler):
-        ctrl = _controller(task, config)
-        state = task.reset(track=first)
-        plan = ctrl.initial_plan()
-        T, schedule = scheduler.T, scheduler.method.schedule
-        jax.block_until_ready(ctrl(keys[-1], state, plan, T, schedule)[0])  # compile
-        ms = _median_call_ms(lambda i: ctrl(keys[i], state, plan, T, schedule), calls)
-        return {T: {"median_ms": ms, "calls": calls, "source": "measured"}}
+        return fixed_latency(task, scheduler, config, _index(stacked, 0), calls, seed)
 
     ctrl = AdaptiveController(task, config, scheduler.policy, scheduler.params, deterministic=True)
     plan = ctrl.initial_plan()

@@ -26,8 +26,11 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
-from alpmbd import io, methods, validation
+import jax
+
+from alpmbd import io, methods, mpc, validation
 from alpmbd.experiments import common, evaluate, sweep_target
+from alpmbd.tasks import track_io, vehicle
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
 """LP-MBD's ``sigma_max`` values of the grid."""
@@ -84,7 +87,7 @@ def grid_points(grid: Grid) -> tuple[GridPoint, ...]:
 
 
 COMPARED = ("tracks", "seeds", "seed", "quick", "num_samples", "horizon", "temperature", "batch", "latency_calls")
-"""Settings a resumed folder must share with the run (every one but ``policies``)."""
+"""Settings a resumed folder must share with the run (every one but ``policies`` and ``retime``)."""
 
 EPISODE_SETTINGS = ("tracks", "seeds", "seed", "num_samples", "horizon", "temperature")
 """Settings an ``alpmbd evaluate`` folder given to ``--policies`` must share with the sweep."""
@@ -103,6 +106,9 @@ class SweepConfig:
       num_samples, horizon, temperature: the sampler of every point (``N``, ``H``, ``lambda``).
       batch: episodes per compiled batch, >= 1.
       latency_calls: timed controller calls per ``T``, >= 20.
+      retime: re-measure the latency of every finished grid point (and nothing else) before
+        writing the outputs: run it with nothing else on the machine, after a sweep that
+        shared it (its per-point timings are then not measurements).
     """
 
     tracks: str = evaluate.TEST_GROUP
@@ -115,6 +121,7 @@ class SweepConfig:
     temperature: float = 0.1
     batch: int = evaluate.DEFAULT_BATCH
     latency_calls: int = evaluate.MIN_LATENCY_CALLS
+    retime: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
@@ -231,6 +238,35 @@ def point_row(payload: dict, kind: str) -> dict:
     }
 
 
+def _retime(config: SweepConfig, out: Path, points, schedulers, track_list, progress: bool) -> None:
+    """Re-measure every finished grid point's latency; rewrite its ``ms_per_step`` (episodes and summary)."""
+    import time
+
+    from tqdm import tqdm
+
+    stacked = track_io.stack_tracks(track_list)  # the padding evaluate_episodes timed with
+    first = jax.tree_util.tree_map(lambda x: x[0], stacked)
+    task = vehicle.make_task(track_list[0])
+    for point, scheduler in tqdm(
+        list(zip(points, schedulers, strict=True)), desc="retime", disable=not progress, unit="point"
+    ):
+        path = out / "points" / f"{point.name}.json"
+        payload = _read_point(path, point.name)
+        if payload is None:
+            continue
+        mpc_config = mpc.MPCConfig(horizon=config.horizon, sampler=scheduler.method.config)
+        table = evaluate.fixed_latency(task, scheduler, mpc_config, first, config.latency_calls, config.seed)
+        ms = table[scheduler.T]["median_ms"]
+        for episode in payload["episodes"]:
+            episode["ms_per_step"] = ms
+        payload["latency_ms"] = {str(T): row for T, row in table.items()}
+        payload["summary"]["mean_ms_per_step"] = ms
+        for group in payload.get("groups", {}).values():
+            group["mean_ms_per_step"] = ms
+        payload["retimed"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+        io.write_json(path, payload)
+
+
 def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     """Evaluate every grid point not already in ``out/points`` and the ALP points; write the sweep's files.
 
@@ -251,6 +287,8 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
 
     todo = [(p.name, s) for p, s in zip(points, schedulers, strict=True)]
     todo += [(e["name"], e["scheduler"]) for e in entries if e["kind"] == "policy"]
+    if config.retime:
+        _retime(config, out, points, schedulers, track_list, progress)
     done: dict[str, dict] = {}
     skipped = 0
     with tqdm(total=len(todo), desc="sweep", disable=not progress, unit="point") as bar:
@@ -495,6 +533,7 @@ def _cmd(args: argparse.Namespace) -> int:
         num_samples=args.samples,
         horizon=args.horizon,
         batch=args.batch,
+        retime=args.retime,
     )
     out = common.out_dir(args, "sweep")
     payload = run(config, out, progress=not args.quiet)
@@ -511,6 +550,11 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
     p.add_argument("--policies", default=None, metavar="DIR,...", help="evaluate output or policy folders (ALP points)")
     p.add_argument("--quick", action="store_true", help="a tiny grid (8 points), for tests")
+    p.add_argument(
+        "--retime",
+        action="store_true",
+        help="re-measure the latency of every finished grid point (run it with nothing else on the machine)",
+    )
     p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
     p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
     p.add_argument("--batch", type=int, default=evaluate.DEFAULT_BATCH, help="episodes per compiled batch [26]")
