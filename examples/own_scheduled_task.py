@@ -98,7 +98,12 @@ def main(argv: list[str] | None = None) -> dict:
     env = SchedulerEnv(task, mpc_config, space, w_T=args.w_T)
     policy = SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(32, 32)))
     config = ppo.PPOConfig(
-        num_envs=8, num_steps=16, iterations=args.iterations, minibatches=4, epochs=8, learning_rate=1e-2,
+        num_envs=8,
+        num_steps=16,
+        iterations=args.iterations,
+        minibatches=4,
+        epochs=8,
+        learning_rate=1e-2,
         seed=args.seed,
     )
 
