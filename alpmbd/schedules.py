@@ -40,6 +40,14 @@ DEFAULT_BETA0 = 1e-4
 DEFAULT_BETA1 = 1e-2
 DEFAULT_SIGMA_MAX = 1.8
 
+LP_SIGMA_MAX_LIMIT = 2.0**24
+"""LP's ``sigma_max`` must be below this (16777216): from ``2**24`` on, float32 (the
+sampler's precision) rounds ``sigma_max / (1 + sigma_max)`` to 1 and the top std to inf."""
+
+VP_NEG_LOG_ALPHABAR_LIMIT = float(np.log(np.finfo(np.float32).max))
+"""VP's ``-log(alphabar_{T-1})`` must be at most this (about 88.72): beyond it the top std
+``sqrt(expm1(-log alphabar))``, which the sampler computes in float32, overflows."""
+
 
 def _pytree(cls):
     fields = [f.name for f in dataclasses.fields(cls)]
@@ -105,8 +113,19 @@ class LPSchedule:
     name = "lp"
 
     def validate(self) -> None:
-        """Raise :class:`~alpmbd.validation.InputError` for ``sigma_max <= 0``."""
+        """Raise :class:`~alpmbd.validation.InputError` for ``sigma_max <= 0`` or ``>= 2**24``.
+
+        From ``2**24`` (:data:`LP_SIGMA_MAX_LIMIT`) on, the schedule overflows float32.
+        """
         validation.check_positive("sigma_max", self.sigma_max)
+        if validation.is_concrete(self.sigma_max):
+            arr = np.asarray(self.sigma_max, np.float32)  # the sampler's precision
+            if not np.all(arr < LP_SIGMA_MAX_LIMIT):
+                shown = f"{float(np.max(np.asarray(self.sigma_max, float))):.10g}"
+                raise validation.InputError(
+                    f"sigma_max must be finite, > 0 and below {LP_SIGMA_MAX_LIMIT:g} (2**24: the LP schedule "
+                    f"overflows float32 from there on), got {shown}."
+                )
 
     def level_std(self, level: ArrayLike, T: ArrayLike) -> Array:
         """``sigma_i = t_i / (1 - t_i)`` with ``t_i = t_max * i / (T - 1)``; works on arrays."""
@@ -166,6 +185,53 @@ class ConstantSchedule:
 
 
 Schedule = VPSchedule | LPSchedule | ConstantSchedule
+
+
+def _vp_neg_log_alphabar(beta0: float, beta1: float, T: int) -> float:
+    """``-log(alphabar_{T-1}) = -sum_k log(1 - beta_k)`` over the ``T`` linear betas (float64).
+
+    Summed exactly up to ``2**20`` levels; beyond, by the trapezoid rule's closed form
+    (``F(b) = (1 - b) log(1 - b) + b`` integrates ``-log(1 - b)``), whose error there is
+    far below what the overflow check needs, so no huge array is ever made.
+    """
+    if T <= 2**20:
+        return float(-np.sum(np.log1p(-np.linspace(beta0, beta1, T))))
+    ends = -(np.log1p(-beta0) + np.log1p(-beta1)) / 2.0
+    if beta0 == beta1:
+        return float(-T * np.log1p(-beta0))
+
+    def antiderivative(b: float) -> float:
+        return float((1.0 - b) * np.log1p(-b) + b)
+
+    return float((T - 1) * (antiderivative(beta1) - antiderivative(beta0)) / (beta1 - beta0) + ends)
+
+
+def check_float32(schedule: Schedule, T: Any) -> None:
+    """Raise :class:`~alpmbd.validation.InputError` when ``schedule``'s std overflows float32 at some level of ``T``.
+
+    Only the VP schedule's top std depends on ``T``: ``sqrt(expm1(-log alphabar_{T-1}))``
+    is finite in float32 while ``-log(alphabar_{T-1}) <= 88.72``
+    (:data:`VP_NEG_LOG_ALPHABAR_LIMIT`). LP's top std is ``sigma_max`` (bounded by
+    :meth:`LPSchedule.validate`), the constant one is ``sigma``. Skipped for traced values.
+    Checks the parameters (``validate``) and ``T >= 2`` first.
+    """
+    validation.check_int_at_least("T", T, 2)
+    schedule.validate()
+    if not isinstance(schedule, VPSchedule) or not all(
+        validation.is_concrete(v) for v in (schedule.beta0, schedule.beta1, T)
+    ):
+        return
+    beta0, beta1 = np.asarray(schedule.beta0, float), np.asarray(schedule.beta1, float)
+    if beta0.size != 1 or beta1.size != 1:
+        return
+    b0, b1, n = beta0.item(), beta1.item(), int(np.asarray(T).item())
+    x = _vp_neg_log_alphabar(b0, b1, n)
+    if not x <= VP_NEG_LOG_ALPHABAR_LIMIT:
+        raise validation.InputError(
+            f"the VP schedule with beta0={b0:g}, beta1={b1:g} and T={n} overflows float32 at its top level: "
+            f"-log(alphabar_(T-1)) = {x:.4g} must be at most {VP_NEG_LOG_ALPHABAR_LIMIT:.4g} "
+            f"(use a smaller T or smaller betas)."
+        )
 
 
 def make_schedule(kind: str, **params: Any) -> Schedule:

@@ -16,21 +16,28 @@ def quadratic_reward(Y):
 
 
 @pytest.mark.parametrize(
-    "name, params",
+    "name, params, max_error, max_regret",
     [
-        ("vp", {"beta0": 1e-4, "beta1": 0.2}),
-        ("lp", {"sigma_max": 1.0}),
-        ("mppi", {"sigma": 0.1}),  # constant noise: its precision floor is ~ sigma / sqrt(ESS)
-        ("cem", {"sigma": 0.5, "elite_fraction": 0.1}),
+        # tolerances: about twice the worst over keys 0..7 (max |mean - optimum|, optimum reward 0 - reward)
+        ("vp", {"beta0": 1e-4, "beta1": 0.2}, 0.08, 0.025),
+        ("lp", {"sigma_max": 1.0}, 0.03, 0.002),
+        ("mppi", {"sigma": 0.1}, 0.08, 0.025),  # constant noise: its precision floor is ~ sigma / sqrt(ESS)
+        ("cem", {"sigma": 0.5, "elite_fraction": 0.1}, 0.01, 1e-4),
     ],
 )
-def test_every_method_reaches_the_optimum_of_a_quadratic(name, params):
+def test_every_method_reaches_the_optimum_of_a_quadratic(name, params, max_error, max_regret):
+    # the optimum is Y = TARGET (inside the box) with reward 0; the start Y = 0 has reward -1.70
     method = make_method(name, num_samples=512, **params)
     solver = Solver(quadratic_reward, method.config)
     result = solver(jax.random.key(0), jnp.zeros((H, NU)), 30, method.schedule)
-    start_gap = float(jnp.max(jnp.abs(TARGET)))
-    assert float(jnp.max(jnp.abs(result.mean - TARGET))) < 0.1 * start_gap + 0.02
-    assert float(result.info.final_reward) > 0.95 * float(quadratic_reward(jnp.zeros((1, H, NU)))[0])
+    start_reward = float(quadratic_reward(jnp.zeros((1, H, NU)))[0])
+    assert start_reward == pytest.approx(-float(np.sum(np.linspace(-0.6, 0.6, H * NU) ** 2)))
+    assert float(jnp.max(jnp.abs(result.mean - TARGET))) < max_error
+    final = float(result.info.final_reward)
+    assert -max_regret < final <= 0.0  # within max_regret of the optimum (<= 1.5% of the start's gap)
+    assert final == pytest.approx(
+        -float(np.sum((np.asarray(result.mean, np.float64) - np.asarray(TARGET)) ** 2)), rel=1e-5, abs=1e-7
+    )
     assert int(result.info.levels) == 29
 
 

@@ -222,14 +222,50 @@ def test_an_out_folder_of_another_sweep_is_refused_in_one_sentence(tmp_path):
     sweep.check_same_sweep(path, _record({"lp": {"sigma_max": 2.0}}))  # unreadable: nothing to protect
 
 
-def test_the_paper_block_is_labelled_and_cites_the_paper_by_title():
-    lines = paper.paper_markdown()
-    assert lines[0] == "## The paper's Table I (for reference; not measured here)"
-    assert "*Adaptive Linear Path Model-Based Diffusion*" in lines[2]
-    assert "| Hopper | 2.24 ± 0.05 | 2.31 ± 0.05 | 2.74 ± 0.03 | **2.74 ± 0.01** |" in lines
+PAPER_BLOCK = (
+    (
+        "## The paper's Table I (for reference; not measured here)\n\n"
+        "From the paper *Adaptive Linear Path Model-Based Diffusion*, Table I: N = 2048, T = 100, H = 50, 5 seeds; "
+        "bold as in the paper.\n"
+    )
+    + """
+| Task | CEM | MPPI | VP-MBD | LP-MBD |
+|---|---|---|---|---|
+| Ant | **3.80 ± 0.43** | 2.06 ± 0.44 | 3.67 ± 0.29 | 3.76 ± 0.15 |
+| Hopper | 2.24 ± 0.05 | 2.31 ± 0.05 | 2.74 ± 0.03 | **2.74 ± 0.01** |
+| HalfCheetah | 1.65 ± 2.33 | 2.10 ± 0.11 | 2.53 ± 0.31 | **2.73 ± 0.12** |
+| Walker2D | 2.07 ± 0.02 | 2.08 ± 0.04 | 2.31 ± 0.02 | **2.36 ± 0.02** |
+| Reacher | -0.28 ± 0.04 | -0.81 ± 0.06 | **-0.17 ± 0.04** | **-0.17 ± 0.04** |
+| Pusher | -0.95 ± 0.11 | -3.47 ± 0.26 | **-0.53 ± 0.11** | -0.74 ± 0.10 |
+"""
+)
+"""The paper's Table I as printed (copied from the paper, not from the code), bold as in the paper."""
+
+
+def test_the_paper_block_is_rendered_verbatim_after_our_measured_table():
+    assert "\n".join(paper.paper_markdown()) + "\n" == PAPER_BLOCK
+    # table1.md: our table from our cells (its own bold), then the paper's block verbatim at the end
+    config = table1.Table1Config(tasks=("hopper", "pusher"), methods=("cem", "lp"), seeds=1)
+    scores = {("hopper", "cem"): 1.234, ("hopper", "lp"): 0.5, ("pusher", "cem"): -2.0, ("pusher", "lp"): -1.004}
+    cells = {(t, m, 0): _cell(config, t, m, 0, v) for (t, m), v in scores.items()}
+    md = table1.format_markdown(config, table1.assemble(config, cells), _meta())
+    assert md.endswith("\n" + PAPER_BLOCK)
+    assert md.count(PAPER_BLOCK) == 1
+    ours = md[: md.index("## The paper's Table I")]
+    assert "| Hopper | **1.23 ± 0.00** | 0.50 ± 0.00 | -0.50 ± 0.00 |" in ours  # CEM best here, not the paper's LP
+    assert "| Pusher | -2.00 ± 0.00 | **-1.00 ± 0.00** | -0.50 ± 0.00 |" in ours
+    assert "2.74" not in ours and "3.80" not in ours  # no paper number leaks into our table
+
     record = paper.paper_record()
-    assert record["source"].startswith("Adaptive Linear Path Model-Based Diffusion, Table I")
+    assert record["source"] == "Adaptive Linear Path Model-Based Diffusion, Table I (N=2048, T=100, H=50, 5 seeds)"
     assert record["rows"]["pusher"]["vp"] == {"mean": -0.53, "std": 0.11, "bold": True}
+    assert record["rows"]["halfcheetah"]["cem"] == {"mean": 1.65, "std": 2.33, "bold": False}
+    bold = {(t, m) for t, row in record["rows"].items() for m, v in row.items() if v["bold"]}
+    assert bold == {("ant", "cem"), ("hopper", "lp"), ("halfcheetah", "lp"), ("walker2d", "lp")} | {
+        ("reacher", "vp"),
+        ("reacher", "lp"),
+        ("pusher", "vp"),
+    }
 
 
 def test_host_device_flags_replace_an_earlier_count_and_keep_other_flags():

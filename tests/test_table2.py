@@ -12,6 +12,65 @@ from alpmbd.adaptive.policy_io import load_policy
 from alpmbd.experiments import generalization, table2
 from alpmbd.experiments import train_scheduler as ts
 
+PAPER_BLOCK = """## The paper's Table II (as printed; its own reward weights and track, PyTorch on an RTX 4090)
+
+| Methods | Steps T | sigma_max | Reward | Runtime [ms] |
+| --- | --- | --- | --- | --- |
+| VP-MBD | 17 | - | -3498 ± 116 | 38.3 |
+| LP-MBD | 17 | 1.8 | -3465 ± 147 | 36.9 |
+| ALP-MBD | 16.9 ± 1.14 | 1.82 ± 0.18 | -3342 ± 128 | 45.5 |
+"""
+"""The paper's Table II as printed (copied from the paper, not from the code)."""
+
+PAPER_ROWS = [
+    {"method": "VP-MBD", "T": "17", "sigma_max": "-", "reward": "-3498 ± 116", "runtime_ms": "38.3"},
+    {"method": "LP-MBD", "T": "17", "sigma_max": "1.8", "reward": "-3465 ± 147", "runtime_ms": "36.9"},
+    {
+        "method": "ALP-MBD",
+        "T": "16.9 ± 1.14",
+        "sigma_max": "1.82 ± 0.18",
+        "reward": "-3342 ± 128",
+        "runtime_ms": "45.5",
+    },
+]
+
+
+def _row(method: str, T: dict, sigma_max: dict | None, reward: dict, runtime_ms: float, collisions: int) -> dict:
+    return {
+        "method": method,
+        "T": T,
+        "sigma_max": sigma_max,
+        "episode_reward": reward,
+        "runtime_ms": runtime_ms,
+        "collisions": collisions,
+    }
+
+
+def test_table2_markdown_renders_our_numbers_then_the_paper_block_verbatim():
+    payload = {
+        "config": {"track": "s", "seeds": 3, "num_samples": 100, "horizon": 50},
+        "rows": [
+            _row("VP-MBD", {"mean": 17.0, "std": 0.0}, None, {"mean": -60.123, "std": 2.5}, 4.0, 0),
+            _row("LP-MBD", {"mean": 17.0, "std": 0.0}, {"mean": 1.8, "std": 0.0}, {"mean": -55.5, "std": 1.25}, 3.5, 1),
+            _row(
+                "ALP-MBD",
+                {"mean": 12.345, "std": 3.21},
+                {"mean": 1.234, "std": 0.5},
+                {"mean": -57.0, "std": 0.0},
+                4.5,
+                0,
+            ),
+        ],
+    }
+    md = table2.to_markdown(payload)
+    ours, theirs = md.split("## The paper's Table II")
+    assert "## The paper's Table II" + theirs == PAPER_BLOCK
+    assert ours.startswith("# Table II: average single-episode reward on track 's' (3 seeds, N=100, H=50)\n")
+    assert "| VP-MBD | 17 | - | -60.12 ± 2.50 | 4.00 | 0 |" in ours
+    assert "| LP-MBD | 17 | 1.80 | **-55.50 ± 1.25** | **3.50** | 1 |" in ours  # best reward and fastest
+    assert "| ALP-MBD | 12.35 ± 3.21 | 1.23 ± 0.50 | -57.00 ± 0.00 | 4.50 | 0 |" in ours
+    assert "3498" not in ours and "45.5" not in ours  # no paper number in our table
+
 
 def test_shipped_policy_is_an_alp_policy_made_by_the_committed_config():
     policy, params, meta = load_policy(table2.SHIPPED_POLICY, expect_kind="alp")
@@ -37,8 +96,10 @@ def test_table2_and_generalization_write_their_files(tmp_path):
     assert alp["T"]["std"] > 0, "the scheduler should change T along the track"
     assert alp["compiles"] == 1
     md = (tmp_path / "t2" / "table2.md").read_text()
-    assert "The paper's Table II" in md and "-3342 ± 128" in md
-    assert json.loads((tmp_path / "t2" / "table2.json").read_text())["paper"] == table2.PAPER_TABLE2
+    assert md.endswith(PAPER_BLOCK) and md.count("-3342 ± 128") == 1
+    assert json.loads((tmp_path / "t2" / "table2.json").read_text())["paper"] == PAPER_ROWS
+    for r in payload["rows"]:  # our rows are our measurements, rendered from the payload
+        assert f"| {r['method']} | " in md[: md.index("## The paper's Table II")]
     assert (tmp_path / "t2" / "table2.png").stat().st_size > 10_000
 
     gen = generalization.run(generalization.GeneralizationConfig(), tmp_path / "gen", progress=False)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import jax
+import numpy as np
 
 from alpmbd.adaptive import checkpoint
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
@@ -75,8 +76,8 @@ def load_policy(directory: str | Path, expect_kind: str | None = None) -> tuple[
     """Read a saved policy folder; returns ``(policy, params, policy.json payload)``.
 
     Raises:
-      InputError: missing/corrupt files, another format, or another scheduler kind than
-        ``expect_kind``.
+      InputError: missing/corrupt files, another format, non-finite parameters, or another
+        scheduler kind than ``expect_kind``.
     """
     directory = Path(directory)
     meta = checkpoint.load_json(directory / "policy.json")
@@ -92,4 +93,11 @@ def load_policy(directory: str | Path, expect_kind: str | None = None) -> tuple[
     policy = SchedulerPolicy(space, config)
     template = policy.init(jax.random.PRNGKey(0))
     params = checkpoint.load_pytree(directory / "policy.npz", template)
+    leaves, _ = jax.tree_util.tree_flatten_with_path(params)
+    for path, leaf in leaves:
+        if not np.all(np.isfinite(np.asarray(leaf))):
+            raise InputError(
+                f"{directory / 'policy.npz'} holds non-finite parameters (NaN or infinity) in "
+                f"{jax.tree_util.keystr(path)}; every parameter must be finite."
+            )
     return policy, params, meta

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from alpmbd import validation
 from alpmbd.plotting import pyplot, save_figure  # noqa: F401  (the experiments' plotting setup)
 from alpmbd.tasks.base import MPCTask
 
@@ -57,9 +58,30 @@ def add_run_args(parser, kind: str) -> None:
     parser.add_argument("--out", default=None, metavar="DIR", help=f"output folder [runs/{kind}-<time>]")
 
 
+def check_out_dir(path: str | Path, option: str = "--out") -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it can be an output folder (writes nothing).
+
+    The folder itself may exist or not; what must not exist is a file at ``path`` or at
+    one of its parents (a folder cannot be made there).
+
+    Raises:
+      InputError: ``path`` or one of its parents is an existing file (or not a folder).
+    """
+    path = Path(path)
+    for candidate in (path, *path.parents):
+        if candidate.exists() or candidate.is_symlink():
+            if not candidate.is_dir():
+                where = "" if candidate == path else f" (in {str(path)!r})"
+                raise validation.InputError(
+                    f"{option} must be a folder (existing or new), but {str(candidate)!r}{where} is an existing file."
+                )
+            break
+    return path
+
+
 def out_dir(args, kind: str) -> Path:
-    """``--out`` as a path, or a new run folder for ``kind``."""
-    return Path(args.out) if getattr(args, "out", None) else new_run_dir(kind)
+    """``--out`` as a path, or a new run folder for ``kind``; refuses an existing file (:func:`check_out_dir`)."""
+    return check_out_dir(args.out if getattr(args, "out", None) else new_run_dir(kind))
 
 
 # -- closed-loop episodes ------------------------------------------------------------------

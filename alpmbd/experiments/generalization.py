@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from alpmbd import io, validation
-from alpmbd.adaptive.policy_io import load_policy
 from alpmbd.experiments import adaptive_run, common, table2
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import track_io
@@ -84,12 +83,13 @@ def analyse(episodes: list[dict], near_m: float) -> dict:
 def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     """Drive, analyse and write the files into ``out``."""
     t2 = table2.Table2Config(policy=config.policy, track=config.track, seeds=config.seeds, seed=config.seed)
-    _, _, meta = load_policy(config.policy)  # fail early on a bad policy folder, before anything is written
-    trained = (meta.get("train_config") or {}).get("track", "s")
-    trained_on = (
-        f"{meta['train_config'].get('train_tracks')} generated tracks" if trained == "random" else f"'{trained}'"
-    )
-    out = Path(out)
+    # the policy (files, observation kind and length on this track) and --out are checked
+    # before anything is written
+    _, _, meta = table2.check_policy(config.policy, config.track)
+    train = meta.get("train_config") if isinstance(meta.get("train_config"), dict) else {}
+    trained = train.get("track", "s")
+    trained_on = f"{train.get('train_tracks')} generated tracks" if trained == "random" else f"'{trained}'"
+    out = common.check_out_dir(out)
     io.write_json(out / "config.json", dataclasses.asdict(config))
     row, episodes = table2.run_adaptive(t2, config.track, progress)
     payload = {

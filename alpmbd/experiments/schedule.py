@@ -47,6 +47,7 @@ class ScheduleConfig:
             raise validation.InputError("--beta0/--beta1 apply to the vp schedule, not lp.")
         self.schedule()  # checks the parameters
         validation.check_int_at_least("T", self.T, 2)
+        schedules.check_float32(self.schedule(), self.T)  # every std finite in float32 (so valid JSON)
 
     def schedule(self) -> schedules.Schedule:
         """The schedule, defaults filled in (its parameters checked)."""
@@ -67,9 +68,12 @@ def run(config: ScheduleConfig, out: str | Path | None = None, progress: bool = 
     """The payload ``{"kind", "T", "std": [level 0 .. T-1], then beta0, beta1 (VP) or sigma_max (LP)}``.
 
     ``std`` has length ``T``; level 0 (the clean level) is 0 and never sampled. With
-    ``out``, :func:`plot` writes the stds there (a figure file, e.g. ``.png``);
+    ``out``, :func:`plot` writes the stds there (a figure file, e.g. ``.png``; checked by
+    :func:`plot_path` before anything is computed);
     ``progress`` is unused (the computation is instant).
     """
+    if out is not None:
+        plot_path(out)
     schedule = config.schedule()
     std = schedule.stds(config.T)
     payload: dict = {"kind": config.kind, "T": config.T, "std": [float(s) for s in std]}
@@ -92,8 +96,45 @@ def format_summary(payload: dict) -> str:
     return "\n".join(lines)
 
 
+def plot_path(path: str | Path) -> Path:
+    """The file :func:`plot` writes for ``path``: ``path`` itself, or ``path.png`` when it has no suffix.
+
+    Writes nothing; checks the format (matplotlib's file types, e.g. ``.png``, ``.pdf``,
+    ``.svg``) and that the file is not an existing folder.
+
+    Raises:
+      InputError: an unknown suffix, an existing folder, or matplotlib missing.
+    """
+    path = Path(path)
+    if not path.suffix:
+        path = path.with_name(path.name + ".png")
+    try:
+        from matplotlib.backend_bases import FigureCanvasBase
+    except ImportError:
+        raise validation.InputError(
+            "--plot needs matplotlib, which is not installed (pip install 'alpmbd[plots]')."
+        ) from None
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    fmt = path.suffix[1:].lower()
+    if fmt not in formats:
+        raise validation.InputError(
+            f"--plot must end in one of {', '.join('.' + f for f in formats)} (or have no suffix, for .png), "
+            f"got {str(path)!r}."
+        )
+    if path.is_dir():
+        raise validation.InputError(f"--plot must name a file, but {str(path)!r} is an existing folder.")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise validation.InputError(f"--plot must name a file in a folder, but {str(parent)!r} is a file.")
+            break
+    return path
+
+
 def plot(payload: dict, path: str | Path) -> Path:
-    """Save the std per level as a figure at ``path``; returns ``path``."""
+    """Save the std per level as a figure at ``path`` (``.png`` appended when it has no suffix, see
+    :func:`plot_path`); returns the path written."""
+    path = plot_path(path)
     plt = common.pyplot()
     std = np.asarray(payload["std"])
     fig, ax = plt.subplots(figsize=(5, 3.2))
@@ -107,12 +148,13 @@ def plot(payload: dict, path: str | Path) -> Path:
 
 def _cmd(args: argparse.Namespace) -> int:
     config = ScheduleConfig(args.kind, args.T, beta0=args.beta0, beta1=args.beta1, sigma_max=args.sigma_max)
+    target = plot_path(args.plot) if args.plot else None  # checked before anything is printed or written
     payload = run(config)
-    print(json.dumps(payload) if args.json else format_summary(payload))
-    if args.plot:
-        plot(payload, args.plot)
+    print(json.dumps(payload, allow_nan=False) if args.json else format_summary(payload))
+    if target is not None:
+        written = plot(payload, target)
         if not args.json:
-            print(f"plot: {args.plot}")
+            print(f"plot: {written}")
     return 0
 
 
@@ -125,5 +167,7 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--beta1", type=float, default=None, help=f"VP last beta in (0, 1) [{schedules.DEFAULT_BETA1}]")
     p.add_argument("--sigma-max", type=float, default=None, help=f"LP max std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
     p.add_argument("--json", action="store_true", help='print {"kind", "T", "std": [level 0 .. T-1]}')
-    p.add_argument("--plot", default=None, metavar="FILE", help="also save a PNG plot of the stds")
+    p.add_argument(
+        "--plot", default=None, metavar="FILE", help="also save a plot of the stds (.png, .pdf, .svg...; none: .png)"
+    )
     p.set_defaults(func=_cmd)

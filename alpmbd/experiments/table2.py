@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import jax
 import numpy as np
@@ -78,6 +79,32 @@ class Table2Config:
 
 
 Config = Table2Config
+
+
+def check_policy(policy_dir: str | Path, track: str) -> tuple[Any, Any, dict]:
+    """Load the policy folder and check that it can drive ``track``; writes nothing.
+
+    Returns ``(policy, params, policy.json payload)``, as :func:`load_policy`.
+
+    Raises:
+      InputError: a missing or corrupt policy, an unknown observation kind in its file, or
+        an observation length on ``track`` other than the one the policy was built for.
+    """
+    policy, params, meta = load_policy(policy_dir)
+    kind = observation_kind(meta)
+    if kind not in vehicle.OBSERVATIONS:
+        raise validation.InputError(
+            f"{Path(policy_dir) / 'policy.json'} names the observation {kind!r}; it must be one of "
+            f"{', '.join(vehicle.OBSERVATIONS)}."
+        )
+    task = vehicle.make_task(track, observation=kind)
+    obs = jax.eval_shape(lambda: task.observation(task.reset()))
+    if tuple(obs.shape) != (policy.config.obs_dim,):
+        raise validation.InputError(
+            f"the policy in {policy_dir} reads {policy.config.obs_dim} observation components, but the "
+            f"'{kind}' observation of track {track!r} has shape {tuple(obs.shape)}."
+        )
+    return policy, params, meta
 
 
 def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tuple[dict, list[dict]]:
@@ -199,8 +226,8 @@ def to_markdown(payload: dict) -> str:
 
 def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
     """Evaluate the three methods and write the table files into ``out``."""
-    load_policy(config.policy)  # fail early on a bad policy folder, before any work
-    out = Path(out)
+    check_policy(config.policy, config.track)  # fail early on a bad policy folder, before any work
+    out = common.check_out_dir(out)
     io.write_json(out / "config.json", dataclasses.asdict(config))
     rows = [_fixed_row(config, "vp", progress), _fixed_row(config, "lp", progress)]
     alp_row, episodes = run_adaptive(config, config.track, progress)

@@ -23,6 +23,9 @@ from alpmbd.experiments import common
 from alpmbd.tasks import track_io, vehicle
 from alpmbd.tasks import tracks as tracks_lib
 
+T_LIMIT = 2**31 - 1
+"""Largest ``T`` (the sampler carries it as an int32)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class VehicleRunConfig:
@@ -32,7 +35,7 @@ class VehicleRunConfig:
       method: a registered method (:func:`alpmbd.methods.method_names`: ``vp``, ``lp``,
         ``mppi``, ``cem``).
       track: ``s``, ``oval`` or ``eight``.
-      T: noise levels per solve (iterations = ``T - 1``), >= 2.
+      T: noise levels per solve (iterations = ``T - 1``), in ``[2, 2**31 - 1]``.
       sigma_max: LP-MBD's top std.
       beta0, beta1: VP-MBD's schedule.
       sigma: constant std of MPPI and CEM.
@@ -60,6 +63,8 @@ class VehicleRunConfig:
         validation.check_choice("method", self.method, methods.method_names())
         track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("T", self.T, 2)
+        if self.T > T_LIMIT:
+            raise validation.InputError(f"T must be an integer in [2, {T_LIMIT}] (int32), got {self.T}.")
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("H (horizon)", self.horizon, 1)
 
@@ -234,8 +239,9 @@ def animate(payload: dict, episode: dict, path: Path, every: int = 3) -> None:
 
 def run(config: VehicleRunConfig, out: Path, progress: bool = True) -> dict:
     """Run every seed, then write ``vehicle.json``, ``vehicle.png``, ``vehicle.gif`` and ``config.json``."""
-    config.make_method()  # checks the schedule parameters before anything is written
-    out = Path(out)
+    method = config.make_method()  # checks the schedule parameters before anything is written
+    schedules.check_float32(method.schedule, config.T)  # and that its stds are finite at this T
+    out = common.check_out_dir(out)
     io.write_json(out / "config.json", dataclasses.asdict(config))
     payload, episodes = compute(config, progress)
     io.write_json(out / "vehicle.json", payload)

@@ -116,8 +116,8 @@ def _cmd(args: argparse.Namespace) -> int:
         horizon=args.horizon,
         render=not args.no_render,
     )
+    out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(args.devices)  # after the checks, so bad input leaves XLA_FLAGS alone
-    out = common.out_dir(args, "table1")
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
     print(f"table:   {out / 'table1.md'}\nresults: {out / 'table1.json'}\ncells:   {out / 'cells'}")
