@@ -331,10 +331,10 @@ def test_train_run_is_the_training_command_and_its_options(tmp_path):
     args.pop("func")
     assert args == {
         "command": "train",
-        "scheduler": "alp",
-        "track": "random",
+        "scheduler": None,
+        "track": None,
         "train_tracks": None,
-        "observation": "paper",
+        "observation": None,
         "steps": None,
         "w_T": None,
         "envs": None,

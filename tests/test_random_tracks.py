@@ -170,3 +170,30 @@ def test_a_training_run_records_its_observation_code_revision_and_library_versio
     assert meta["library_versions"]["jax"] == jax.__version__
     segments = json.loads((tmp_path / "r" / "provenance.json").read_text())
     assert [s["from_iteration"] for s in segments] == [0, 1]
+
+
+def test_train_resume_refuses_a_flag_that_conflicts_with_the_runs_config(tmp_path, capsys):
+    from alpmbd import cli
+
+    config = ts.TrainConfig(
+        train_tracks=4,
+        T_max=6,
+        num_samples=8,
+        horizon=8,
+        hidden=(8,),
+        ppo=ppo.PPOConfig(num_envs=2, num_steps=4, iterations=2, minibatches=2, epochs=1),
+    )
+    ts.train(config, tmp_path / "r", progress=False, stop_after=1)
+    before = {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()}
+    for flags, named in (
+        (["--seed", "3"], "--seed 3 conflicts with the run"),
+        (["--observation", "preview"], "--observation preview conflicts"),
+        (["--track", "s"], "--track s conflicts"),
+        (["--w-T", "0.5"], "--w-T 0.5 conflicts"),
+        (["--out", str(tmp_path / "elsewhere")], "conflicts with --resume"),
+    ):
+        assert cli.main(["train", "--resume", str(tmp_path / "r"), *flags, "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert named in err and len(err.splitlines()) == 1, err
+    assert {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()} == before
+    assert not (tmp_path / "elsewhere").exists()

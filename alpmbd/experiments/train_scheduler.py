@@ -410,24 +410,59 @@ def format_summary(payload: dict) -> str:
     )
 
 
+def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
+    """Refuse, in one sentence, a ``train --resume`` flag whose value differs from the run's config."""
+    run_values = {
+        "--scheduler": config.scheduler,
+        "--track": config.track,
+        "--observation": config.observation,
+        "--train-tracks": config.train_tracks,
+        "--w-T": config.w_T,
+        "--envs": config.ppo.num_envs,
+        "--rollout": config.ppo.num_steps,
+        "--seed": config.ppo.seed,
+    }
+    given = {
+        "--scheduler": args.scheduler,
+        "--track": args.track,
+        "--observation": args.observation,
+        "--train-tracks": args.train_tracks,
+        "--w-T": args.w_T,
+        "--envs": args.envs,
+        "--rollout": args.rollout,
+        "--seed": args.seed,
+    }
+    for flag, value in given.items():
+        if value is not None and value != run_values[flag]:
+            raise validation.InputError(
+                f"{flag} {value} conflicts with the run in {args.resume}, which has {run_values[flag]}; "
+                "a resumed run keeps its config (only --steps may raise its total)."
+            )
+    if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise validation.InputError(
+            f"--out {args.out} conflicts with --resume {args.resume}: a resumed run continues in its own folder."
+        )
+
+
 def _cmd(args: argparse.Namespace) -> int:
     if args.resume:
+        _resume_conflicts(args, TrainConfig.from_dict(checkpoint.load_json(Path(args.resume) / "config.json")))
         payload = run(TrainConfig(), Path(args.resume), progress=not args.quiet, resume=True, extend_steps=args.steps)
     else:
         given = (("num_envs", args.envs), ("num_steps", args.rollout), ("seed", args.seed))
         ppo_fields = {k: v for k, v in given if v is not None}
         base = TrainConfig()
         config = TrainConfig(
-            scheduler=args.scheduler,
-            track=args.track,
-            observation=args.observation,
+            scheduler=args.scheduler or base.scheduler,
+            track=args.track or base.track,
+            observation=args.observation or base.observation,
             train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
             w_T=base.w_T if args.w_T is None else args.w_T,
             ppo=dataclasses.replace(base.ppo, **ppo_fields),
         )
         if args.steps is not None:
             config = with_total_steps(config, args.steps)
-        payload = run(config, common.out_dir(args, f"train-{args.scheduler}"), progress=not args.quiet)
+        payload = run(config, common.out_dir(args, f"train-{config.scheduler}"), progress=not args.quiet)
     print(format_summary(payload))
     return 0
 
@@ -435,16 +470,16 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd train`` (scheduler, track, steps, ``w_T``, PPO sizes, seed, ``--resume``, ``--out``)."""
     p = subparsers.add_parser("train", help="train the ALP/AVP scheduler with PPO on the vehicle task")
-    p.add_argument("--scheduler", default="alp", help=f"{' or '.join(space_kinds())} [alp]")
+    p.add_argument("--scheduler", default=None, help=f"{' or '.join(space_kinds())} [alp]")
     p.add_argument(
         "--track",
-        default=RANDOM_TRACKS,
+        default=None,
         help="random (a new generated track per episode), s, oval, eight or FILE.json [random]",
     )
     p.add_argument(
         "--train-tracks", dest="train_tracks", type=int, default=None, help="generated tracks in the bank [2048]"
     )
-    p.add_argument("--observation", default="paper", help=f"{' or '.join(vehicle.OBSERVATIONS)} [paper]")
+    p.add_argument("--observation", default=None, help=f"{' or '.join(vehicle.OBSERVATIONS)} [paper]")
     steps_help = "total environment steps (sets the iterations; with --resume, raises them)"
     p.add_argument("--steps", type=int, default=None, help=steps_help)
     p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")
