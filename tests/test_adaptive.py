@@ -214,6 +214,11 @@ def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
     strip = [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != "wall_s"} for r in rows_full]
+
+    def columns_but_wall(path):  # the file, byte for byte, without the wall-clock column
+        return [line.split(",")[:2] + line.split(",")[3:] for line in path.read_text().splitlines()]
+
+    assert columns_but_wall(tmp_path / "split" / "curve.csv") == columns_but_wall(tmp_path / "full" / "curve.csv")
     for name in ("config.json", "checkpoint.npz", "curve.csv", "curve.png", "policy.npz", "policy.json"):
         assert (tmp_path / "split" / name).is_file()
     policy, params, meta = policy_io.load_policy(tmp_path / "split")

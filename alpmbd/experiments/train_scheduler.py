@@ -174,11 +174,22 @@ def _curve_row(iteration: int, env_steps: int, wall_s: float, metrics: ppo.Itera
     return row
 
 
+INTEGER_COLUMNS = ("iteration", "env_steps")
+
+
+def _cell(name: str, value: Any) -> str:
+    """One number format throughout: integers for the counters, ``repr`` of the float otherwise, empty for None."""
+    if value is None:
+        return ""
+    return str(int(value)) if name in INTEGER_COLUMNS else repr(float(value))
+
+
 def _write_curve(path: Path, rows: list[dict]) -> None:
+    """``curve.csv``; rows read back by :func:`read_curve` are written byte for byte as they were."""
     buf = _stdlib_io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=CURVE_FIELDS)
-    writer.writeheader()
-    writer.writerows(rows)
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CURVE_FIELDS)
+    writer.writerows([[_cell(name, row[name]) for name in CURVE_FIELDS] for row in rows])
     io.write_text(path, buf.getvalue())
 
 
