@@ -432,6 +432,9 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         "--envs": config.ppo.num_envs,
         "--rollout": config.ppo.num_steps,
         "--seed": config.ppo.seed,
+        "--lr": config.ppo.learning_rate,
+        "--ent-coef": config.ppo.ent_coef,
+        "--gamma": config.ppo.gamma,
     }
     given = {
         "--scheduler": args.scheduler,
@@ -442,6 +445,9 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         "--envs": args.envs,
         "--rollout": args.rollout,
         "--seed": args.seed,
+        "--lr": args.lr,
+        "--ent-coef": args.ent_coef,
+        "--gamma": args.gamma,
     }
     for flag, value in given.items():
         if value is not None and value != run_values[flag]:
@@ -460,7 +466,14 @@ def _cmd(args: argparse.Namespace) -> int:
         _resume_conflicts(args, TrainConfig.from_dict(checkpoint.load_json(Path(args.resume) / "config.json")))
         payload = run(TrainConfig(), Path(args.resume), progress=not args.quiet, resume=True, extend_steps=args.steps)
     else:
-        given = (("num_envs", args.envs), ("num_steps", args.rollout), ("seed", args.seed))
+        given = (
+            ("num_envs", args.envs),
+            ("num_steps", args.rollout),
+            ("seed", args.seed),
+            ("learning_rate", args.lr),
+            ("ent_coef", args.ent_coef),
+            ("gamma", args.gamma),
+        )
         ppo_fields = {k: v for k, v in given if v is not None}
         base = TrainConfig()
         config = TrainConfig(
@@ -497,6 +510,9 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--envs", type=int, default=None, help="parallel environments >= 1 [8]")
     p.add_argument("--rollout", type=int, default=None, help="steps per environment per iteration >= 1 [64]")
     p.add_argument("--seed", type=int, default=None, help="seed [0]")
+    p.add_argument("--lr", type=float, default=None, help="Adam learning rate > 0 [3e-3]")
+    p.add_argument("--ent-coef", dest="ent_coef", type=float, default=None, help="entropy bonus weight >= 0 [0.003]")
+    p.add_argument("--gamma", type=float, default=None, help="discount in (0, 1] [0.9]")
     p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default=None, metavar="DIR", help="run folder [runs/train-<scheduler>-<time>]")
