@@ -403,7 +403,7 @@ def plot_pareto(rows: Sequence[dict], path: Path) -> None:
     """Two panels: reward (95% CI bars) against mean ``T`` and against ms per step.
 
     LP points joined per ``sigma_max``, VP joined by ``T``, MPPI/CEM single markers, ALP
-    stars labelled by training seed; hollow markers had no collision, filled ones are
+    stars labelled by their policy folder; hollow markers had no collision, filled ones are
     coloured by the collision rate.
     """
     plt = common.pyplot()
@@ -481,8 +481,7 @@ def plot_pareto(rows: Sequence[dict], path: Path) -> None:
         alp = [r for r in rows if r["kind"] == "alp"]
         for r in alp:
             draw(ax, r, r["summary"][cost], ALP_COLOUR, ALP_MARKER, 160)
-            seed = r["scheduler"].get("seed")
-            text = r["name"] if seed is None else f"seed {seed}"
+            text = Path(r["scheduler"].get("path") or r["name"]).name  # the policy folder, e.g. alp-paper-s0
             if r["summary"]["reward"]["mean"] is not None and r["summary"][cost] is not None:
                 ax.annotate(
                     text,
