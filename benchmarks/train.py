@@ -12,7 +12,11 @@ Prints one JSON object with
   one compiled call, the policy's action fixed to ``T = 17, sigma_max = 1.8`` so that only
   the overhead differs), and the overhead as a fraction of the LP-MBD step.
 
-    python benchmarks/train.py [--iterations 6] [--repeats 200]
+* the wall time of ``alpmbd evaluate``'s batched episodes on the 50 held-out test tracks
+  (LP-MBD ``T = 17, sigma_max = 0.3``, one seed per track; compile, episodes and the
+  latency timing separately), unless ``--no-evaluate``.
+
+    python benchmarks/train.py [--iterations 6] [--repeats 200] [--no-evaluate]
 
 (``--iterations`` is per track setting; the two settings alternate, so drift hits both.)
 """
@@ -53,6 +57,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=6, help="timed PPO iterations (after 1 compile call)")
     parser.add_argument("--repeats", type=int, default=200, help="timed control steps")
+    parser.add_argument("--no-evaluate", action="store_true", help="skip timing the test-set evaluation")
     args = parser.parse_args()
 
     config = ts.TrainConfig()
@@ -93,6 +98,20 @@ def main() -> None:
     alp = median_ms(lambda: jax.block_until_ready(adaptive(key, s0, plan)[0]), args.repeats)
     fwd = median_ms(lambda: jax.block_until_ready(adaptive.schedule_only(key, s0)[0]), args.repeats)
     chosen = adaptive.schedule_only(key, s0)
+    evaluation = None
+    if not args.no_evaluate:
+        from alpmbd.experiments import evaluate
+        from alpmbd.tasks import track_gen
+
+        tracks = track_gen.test_tracks()
+        scheduler = evaluate.fixed_scheduler("lp", 17, {"sigma_max": 0.3})
+        result = evaluate.evaluate_episodes(tracks, scheduler, seeds=1)
+        evaluation = {
+            "episodes": result["num_episodes"],
+            "method": "LP-MBD T=17 sigma_max=0.3",
+            "wall_s": result["wall_s"],
+            "driven_steps": int(sum(e["steps"] for e in result["episodes"])),
+        }
     print(
         json.dumps(
             {
@@ -127,6 +146,7 @@ def main() -> None:
                     "forward_alone_fraction_of_lp_step": fwd["median_ms"] / lp["median_ms"],
                     "repeats": args.repeats,
                 },
+                "evaluate_test_set": evaluation,
             },
             indent=2,
         )
