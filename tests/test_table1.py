@@ -287,3 +287,40 @@ def test_importing_table1_and_building_its_cli_does_not_import_brax():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "[]"
+
+
+def test_result_format_is_an_int_stored_by_the_runner():
+    import inspect
+
+    from alpmbd.experiments.table1 import runner
+
+    assert type(table1.RESULT_FORMAT) is int and table1.RESULT_FORMAT >= 1
+    assert '"result_format": RESULT_FORMAT' in inspect.getsource(runner.Runner.run_cell)
+
+
+def test_resume_reruns_cells_of_another_result_format_and_reuses_current_ones(tmp_path):
+    config = table1.Table1Config(tasks=("reacher",), methods=("vp", "lp"), seeds=2, num_samples=16, T=3)
+    tasks = {"reacher": _fake_task("reacher")}
+    formats = {("vp", 0): table1.RESULT_FORMAT, ("vp", 1): table1.RESULT_FORMAT + 1, ("lp", 0): None}
+    for (method, seed), fmt in formats.items():  # ("lp", 1) is never written
+        record = _cell(config, "reacher", method, seed, -0.1)
+        if fmt is not None:
+            record["result_format"] = fmt
+        table1.write_cell(tmp_path, record)
+    done, todo, unreadable, stale = table1.scan_cells(config, tasks, tmp_path)
+    assert list(done) == [("reacher", "vp", 0)]
+    assert todo == [("reacher", "vp", 1), ("reacher", "lp", 0), ("reacher", "lp", 1)]
+    assert unreadable == []
+    assert stale == [str(table1.cell_path(tmp_path, "reacher", m, s)) for m, s in (("vp", 1), ("lp", 0))]
+
+
+def test_the_sweep_identity_ignores_the_provenance_of_config_json(tmp_path):
+    from alpmbd.experiments import common
+
+    defaults = {m: methods_lib.get_spec(m).defaults() for m in ("cem", "lp")}
+    old = _record(defaults) | {"provenance": {"alpmbd_version": "0.0.0", "code_revision": {"commit": "abc"}}}
+    (tmp_path / "config.json").write_text(json.dumps(old))
+    sweep.check_same_sweep(tmp_path / "config.json", _record(defaults))  # another code revision: same sweep
+    common.write_config(tmp_path, _record(defaults))
+    assert json.loads((tmp_path / "config.json").read_text())["provenance"]["code_revision"] != old["provenance"]
+    sweep.check_same_sweep(tmp_path / "config.json", _record(defaults))

@@ -38,6 +38,35 @@ def confidence_interval(values: Iterable[Any], z: float = 1.96) -> dict:
     return {"mean": mean, "low": mean - half, "high": mean + half, "n": int(vals.size)}
 
 
+def provenance_record() -> dict:
+    """``{"alpmbd_version", "code_revision", "library_versions"}``: where a result came from.
+
+    ``code_revision`` is :func:`alpmbd.provenance.code_revision` (the git commit and whether the
+    checkout was dirty, None outside a git checkout); ``library_versions`` is
+    :func:`alpmbd.provenance.library_versions`.
+    """
+    from alpmbd import __version__, provenance
+
+    return {
+        "alpmbd_version": __version__,
+        "code_revision": provenance.code_revision(),
+        "library_versions": provenance.library_versions(),
+    }
+
+
+def write_config(out: str | Path, payload: dict) -> Path:
+    """Write ``out/config.json`` (atomically): ``payload`` plus a top-level ``"provenance"`` key.
+
+    The ``"provenance"`` value is :func:`provenance_record`; a ``"provenance"`` key already in
+    ``payload`` is replaced. Returns the path written.
+    """
+    from alpmbd import io
+
+    path = Path(out) / "config.json"
+    io.write_json(path, {**payload, "provenance": provenance_record()})
+    return path
+
+
 def json_float(x: Any) -> float | None:
     """``float(x)``, or None when it is not finite (JSON has no NaN)."""
     x = float(x)

@@ -75,7 +75,10 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd demo`` (``--quiet``, ``--out``)."""
     p = subparsers.add_parser(
-        "demo", help="the README's demo: ALP-MBD with the shipped policy on the S and oval tracks"
+        "demo",
+        help="the README's demo: ALP-MBD with the shipped policy on the S and oval tracks",
+        description="Run the README's demo: Table II (VP-, LP- and ALP-MBD on the S track) and the generalization "
+        "run (the shipped ALP policy on the oval track), each written into its own subfolder of --out.",
     )
     common.add_run_args(p, "demo")
     p.set_defaults(func=_cmd)

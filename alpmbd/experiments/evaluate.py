@@ -633,7 +633,7 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
     scheduler = config.scheduler()
     track_list, groups = resolve_tracks(config.tracks)
     out = Path(out)
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
     result = evaluate_episodes(
         track_list,
         scheduler,
@@ -677,7 +677,10 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd evaluate`` (``--policy DIR | --method M [--T --sigma-max --beta0 --beta1]``, tracks, seeds)."""
     p = subparsers.add_parser(
-        "evaluate", help="one method or policy on a track set (the 50 test tracks by default), episodes batched"
+        "evaluate",
+        help="one method or policy on a track set (the 50 test tracks by default), episodes batched",
+        description="Evaluate one trained policy or fixed-schedule method on a track set (the 50 test tracks by "
+        "default), episodes batched; writes episodes.json, summary.json and config.json to --out.",
     )
     p.add_argument("--policy", default=None, metavar="DIR", help="a trained policy folder (or give --method)")
     p.add_argument("--method", default=None, help=f"a fixed-schedule method: {', '.join(methods.method_names())}")
@@ -690,7 +693,9 @@ def add_subcommand(subparsers) -> None:
     )
     p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
-    p.add_argument("--observation", default=None, help="paper or preview [the policy's; paper]")
+    p.add_argument(
+        "--observation", default=None, choices=vehicle.OBSERVATIONS, help="what the policy reads [the policy's; paper]"
+    )
     p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
     p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
     p.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"episodes per compiled batch [{DEFAULT_BATCH}]")

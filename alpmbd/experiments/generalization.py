@@ -90,7 +90,7 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     trained = train.get("track", "s")
     trained_on = f"{train.get('train_tracks')} generated tracks" if trained == "random" else f"'{trained}'"
     out = common.check_out_dir(out)
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
     row, episodes = table2.run_adaptive(t2, config.track, progress)
     payload = {
         "config": dataclasses.asdict(config),
@@ -159,7 +159,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
-    p = subparsers.add_parser("generalize", help="the S-trained ALP policy on an unseen track (oval)")
+    p = subparsers.add_parser(
+        "generalize",
+        help="the S-trained ALP policy on an unseen track (oval)",
+        description="Run the S-trained ALP policy (the shipped one by default) on a track it was not trained on; "
+        "writes the episodes' summary, a figure and config.json to --out.",
+    )
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
     p.add_argument("--track", default="oval", help="oval, s, eight, gen-<seed> or FILE.json [oval]")
     p.add_argument("--seeds", type=int, default=1, help="episodes >= 1 [1]")

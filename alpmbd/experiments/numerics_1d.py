@@ -188,7 +188,7 @@ def run(config: Numerics1DConfig, out: str | Path, progress: bool = True) -> lis
     unused (the study has no progress bar).
     """
     out = Path(out)
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
     records, plot_data = compute(config)
     io.write_json(out / "numerics_1d.json", records)
     plot(records, plot_data, out / "numerics_1d.png")
@@ -245,7 +245,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd numerics`` (``--quick``, ``--seeds``, ``--out``)."""
-    p = subparsers.add_parser("numerics", help="the paper's 1-D numerical study (Fig. 1-D)")
+    p = subparsers.add_parser(
+        "numerics",
+        help="the paper's 1-D numerical study (Fig. 1-D)",
+        description="Run the paper's 1-D numerical study (Fig. 1-D) over many seeds; writes numerics_1d.json, "
+        "numerics_1d.png and config.json to --out.",
+    )
     p.add_argument("--quick", action="store_true", help="20 seeds, 512 samples (default: 100 seeds, 1024)")
     p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (>= 1)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")

@@ -237,7 +237,7 @@ def run(config: Numerics2DConfig, out: str | Path, progress: bool = True) -> dic
     ``progress`` shows a progress bar over the updates of each (method, training seed).
     """
     out = Path(out)
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
     qfn = quality_fn(config)
     opt = numeric2d.optimum()
     payload: dict = {
@@ -413,7 +413,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd numerics2d`` (``--out DIR``, ``--quick``, ``--seed``, ``--quiet``)."""
-    p = subparsers.add_parser("numerics2d", help="the paper's 2-D REINFORCE study (Fig. 2-D): ALP-MBD vs AVP-MBD")
+    p = subparsers.add_parser(
+        "numerics2d",
+        help="the paper's 2-D REINFORCE study (Fig. 2-D): ALP-MBD vs AVP-MBD",
+        description="Run the paper's 2-D study (Fig. 2-D): train ALP-MBD and AVP-MBD schedulers with REINFORCE, "
+        "then evaluate them; writes the results and figures to --out.",
+    )
     p.add_argument("--quick", action="store_true", help="2 training seeds, 50 evaluation seeds (default: 10 and 200)")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
     common.add_run_args(p, "numerics2d")

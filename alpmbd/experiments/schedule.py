@@ -160,7 +160,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd schedule {vp,lp} --T N [--beta0 --beta1 | --sigma-max] [--json] [--plot FILE]``."""
-    p = subparsers.add_parser("schedule", help="print a schedule's proposal std per level (0 .. T-1)")
+    p = subparsers.add_parser(
+        "schedule",
+        help="print a schedule's proposal std per level (0 .. T-1)",
+        description="Print the VP or LP schedule's proposal std per level (0 .. T-1) as a table or JSON; "
+        "with --plot, also save a plot of it (nothing else is written).",
+    )
     p.add_argument("kind", choices=list(KINDS))
     p.add_argument("--T", type=int, required=True, help="number of noise levels, clean level included (>= 2)")
     p.add_argument("--beta0", type=float, default=None, help=f"VP first beta in (0, 1) [{schedules.DEFAULT_BETA0}]")

@@ -283,7 +283,7 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     schedulers = [
         evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature) for p in points
     ]
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
 
     todo = [(p.name, s) for p, s in zip(points, schedulers, strict=True)]
     todo += [(e["name"], e["scheduler"]) for e in entries if e["kind"] == "policy"]
@@ -543,7 +543,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, sizes, ``--quiet``, ``--out``)."""
-    p = subparsers.add_parser("sweep", help="the LP/VP/MPPI/CEM schedule grid on the test tracks and its Pareto front")
+    p = subparsers.add_parser(
+        "sweep",
+        help="the LP/VP/MPPI/CEM schedule grid on the test tracks and its Pareto front",
+        description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on the test tracks; "
+        "writes each grid point as it finishes, the Pareto front and config.json to --out (rerun to resume).",
+    )
     p.add_argument("--tracks", default=evaluate.TEST_GROUP, help="track groups as for evaluate [test]")
     p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")

@@ -228,7 +228,7 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
     """Evaluate the three methods and write the table files into ``out``."""
     check_policy(config.policy, config.track)  # fail early on a bad policy folder, before any work
     out = common.check_out_dir(out)
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
     rows = [_fixed_row(config, "vp", progress), _fixed_row(config, "lp", progress)]
     alp_row, episodes = run_adaptive(config, config.track, progress)
     rows.append(alp_row)
@@ -268,7 +268,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd table2`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
-    p = subparsers.add_parser("table2", help="the paper's Table II: VP-MBD, LP-MBD and ALP-MBD on the S track")
+    p = subparsers.add_parser(
+        "table2",
+        help="the paper's Table II: VP-MBD, LP-MBD and ALP-MBD on the S track",
+        description="Run the paper's Table II: VP-MBD, LP-MBD and ALP-MBD (the shipped policy by default) on one "
+        "track; writes the table, its JSON and config.json to --out.",
+    )
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
     p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
     p.add_argument("--seeds", type=int, default=5, help="episodes per method >= 1 [5]")

@@ -493,7 +493,12 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd train`` (scheduler, track, steps, ``w_T``, PPO sizes, seed, ``--resume``, ``--out``)."""
-    p = subparsers.add_parser("train", help="train the ALP/AVP scheduler with PPO on the vehicle task")
+    p = subparsers.add_parser(
+        "train",
+        help="train the ALP/AVP scheduler with PPO on the vehicle task",
+        description="Train an ALP or AVP noise scheduler with PPO on the vehicle task; writes the policy, "
+        "checkpoints, curve.csv, config.json and provenance.json to the run folder (--resume continues one).",
+    )
     p.add_argument("--scheduler", default=None, help=f"{' or '.join(space_kinds())} [alp]")
     p.add_argument(
         "--track",
@@ -503,7 +508,7 @@ def add_subcommand(subparsers) -> None:
     p.add_argument(
         "--train-tracks", dest="train_tracks", type=int, default=None, help="generated tracks in the bank [2048]"
     )
-    p.add_argument("--observation", default=None, help=f"{' or '.join(vehicle.OBSERVATIONS)} [paper]")
+    p.add_argument("--observation", default=None, choices=vehicle.OBSERVATIONS, help="what the policy reads [paper]")
     steps_help = "total environment steps (sets the iterations; with --resume, raises them)"
     p.add_argument("--steps", type=int, default=None, help=steps_help)
     p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")

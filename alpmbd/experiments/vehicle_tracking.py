@@ -242,7 +242,7 @@ def run(config: VehicleRunConfig, out: Path, progress: bool = True) -> dict:
     method = config.make_method()  # checks the schedule parameters before anything is written
     schedules.check_float32(method.schedule, config.T)  # and that its stds are finite at this T
     out = common.check_out_dir(out)
-    io.write_json(out / "config.json", dataclasses.asdict(config))
+    common.write_config(out, dataclasses.asdict(config))
     payload, episodes = compute(config, progress)
     io.write_json(out / "vehicle.json", payload)
     plot(payload, episodes, out / "vehicle.png")
@@ -298,8 +298,13 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd vehicle`` (method, track, schedule parameters, seeds, sizes, ``--quiet``, ``--out``)."""
-    p = subparsers.add_parser("vehicle", help="receding-horizon vehicle tracking with a fixed-schedule method")
-    p.add_argument("--method", default="lp", help="vp, lp, mppi or cem [lp]")
+    p = subparsers.add_parser(
+        "vehicle",
+        help="receding-horizon vehicle tracking with a fixed-schedule method",
+        description="Run receding-horizon vehicle tracking with one fixed-schedule method over several seeds; "
+        "writes vehicle.json, vehicle.png, vehicle.gif and config.json to --out.",
+    )
+    p.add_argument("--method", default="lp", choices=methods.method_names(), help="fixed-schedule method [lp]")
     p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
     p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
     p.add_argument("--sigma-max", type=float, default=schedules.DEFAULT_SIGMA_MAX, help="LP top std > 0 [1.8]")

@@ -39,7 +39,7 @@ from alpmbd import methods as methods_lib
 from alpmbd import validation
 from alpmbd.devices import host_device_flags, prepare_devices
 from alpmbd.experiments import common
-from alpmbd.experiments.table1.cells import cell_key, cell_path, read_cell, write_cell
+from alpmbd.experiments.table1.cells import RESULT_FORMAT, cell_key, cell_path, read_cell, scan_cells, write_cell
 from alpmbd.experiments.table1.config import (
     BUDGETS,
     PAPER,
@@ -68,6 +68,7 @@ __all__ = [
     "PAPER_TABLE",
     "PARAM_OVERRIDES",
     "QUICK",
+    "RESULT_FORMAT",
     "SCALES",
     "Budget",
     "Config",
@@ -86,6 +87,7 @@ __all__ = [
     "read_cell",
     "render_cells",
     "run",
+    "scan_cells",
     "write_cell",
 ]
 
@@ -120,6 +122,8 @@ def _cmd(args: argparse.Namespace) -> int:
     prepare_devices(args.devices)  # after the checks, so bad input leaves XLA_FLAGS alone
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
+    if payload.get("cells_rerun_stale_format"):
+        print(f"stale:   {len(payload['cells_rerun_stale_format'])} cells of another result format run again")
     print(f"table:   {out / 'table1.md'}\nresults: {out / 'table1.json'}\ncells:   {out / 'cells'}")
     if "convergence" in payload["files"]:
         print(f"figure:  {payload['files']['convergence']}\nrenders: {out / 'render'}")
@@ -134,7 +138,12 @@ def add_subcommand(subparsers) -> None:
     b = {name: BUDGETS[name] for name in SCALES}
     scales = " or ".join(f"{name} (N={v.num_samples}, T={v.T}, H={v.horizon})" for name, v in b.items())
     temperatures = ", ".join(f"{s.name} {s.temperature}" for s in map(brax_tasks.get_task_spec, brax_tasks.TASKS))
-    p = subparsers.add_parser("table1", help="the paper's Table I: open-loop Brax trajectory optimization")
+    p = subparsers.add_parser(
+        "table1",
+        help="the paper's Table I: open-loop Brax trajectory optimization",
+        description="Run the paper's Table I: open-loop trajectory optimization of each method on each Brax task "
+        "and seed; writes every cell as it finishes (rerun to resume), the table, figures and config.json to --out.",
+    )
     p.add_argument("--scale", default="quick", help=f"{scales} [quick]")
     p.add_argument("--tasks", default=None, help=f"comma-separated: {','.join(brax_tasks.TASKS)} [all]")
     p.add_argument("--methods", default=None, help=f"comma-separated: {','.join(methods_lib.method_names())} [all]")

@@ -4,7 +4,8 @@ A cell file is written atomically (:mod:`alpmbd.io`) as soon as its solve ends, 
 reused by a later sweep when it parses, holds every field of a finished cell and its
 ``key`` (:func:`cell_key`: task, backend, method, seed, ``N``, ``T``, ``H``, temperature,
 method parameters) equals the sweep's; anything else (missing, corrupt, stale) is run again.
-The key's fields and format are those of every earlier version, so older cell files are reused.
+A sweep also re-runs a cell whose ``result_format`` is not :data:`RESULT_FORMAT` (or that
+has none): it was solved by code that may give other results (see :func:`scan_cells`).
 
 Layout: ``out/cells/<task>/<method>-seed<k>.json``.
 """
@@ -15,6 +16,15 @@ from pathlib import Path
 
 from alpmbd import io
 from alpmbd.experiments.table1.config import Table1Config
+
+RESULT_FORMAT = 1
+"""Version of what a cell's result is, stored as ``result_format`` in every cell record.
+
+Bump it in any change that would change a cell's result for the same key (the sampler,
+the noise, a task's dynamics or reward, the scoring, the record's fields), so that a sweep
+resumed into an older ``--out`` re-runs the cells solved by the old code instead of mixing
+them with new ones.
+"""
 
 REQUIRED_FIELDS = ("score", "actions", "history", "solve_s", "compile_s", "zero_action_score")
 """Fields every finished cell record has (a file without one of them is run again)."""
@@ -63,8 +73,14 @@ def write_cell(out: Path, record: dict) -> Path:
     return path
 
 
-def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list, list[str]]:
-    """Read every cell of the selection: ``(done, todo, unreadable)``.
+def is_current(record: dict) -> bool:
+    """Whether a cell record was written with this code's :data:`RESULT_FORMAT` (False when it has none)."""
+    fmt = record.get("result_format")
+    return type(fmt) is int and fmt == RESULT_FORMAT
+
+
+def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list, list[str], list[str]]:
+    """Read every cell of the selection: ``(done, todo, unreadable, stale)``.
 
     Args:
       tasks: ``{task name: BraxTask}`` of the selected tasks (for their backends).
@@ -72,9 +88,11 @@ def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list
     Returns:
       ``done``: ``{(task, method, seed): record}`` of the reusable cells; ``todo``: the
       ``(task, method, seed)`` cells to run, in sweep order (tasks, then methods, then
-      seeds, as selected); ``unreadable``: paths of existing files that are corrupt or stale.
+      seeds, as selected); ``unreadable``: paths of existing files that are corrupt or stale;
+      ``stale``: paths of complete cells of the same key but another (or no) ``result_format``
+      (:data:`RESULT_FORMAT`), which are in ``todo`` too.
     """
-    done, todo, unreadable = {}, [], []
+    done, todo, unreadable, stale = {}, [], [], []
     for task_name in config.tasks:
         for method in config.methods:
             for seed in range(config.seeds):
@@ -84,6 +102,9 @@ def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list
                     todo.append((task_name, method, seed))
                     if path.exists():
                         unreadable.append(str(path))
+                elif not is_current(record):
+                    todo.append((task_name, method, seed))
+                    stale.append(str(path))
                 else:
                     done[(task_name, method, seed)] = record
-    return done, todo, unreadable
+    return done, todo, unreadable, stale

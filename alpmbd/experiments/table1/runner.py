@@ -16,7 +16,7 @@ import numpy as np
 
 from alpmbd import methods as methods_lib
 from alpmbd.experiments.common import json_float
-from alpmbd.experiments.table1.cells import cell_key
+from alpmbd.experiments.table1.cells import RESULT_FORMAT, cell_key
 from alpmbd.experiments.table1.config import Budget, Table1Config, make_method
 
 
@@ -167,6 +167,7 @@ class Runner:
         actions = np.asarray(result.mean, np.float32)
         return {
             "key": cell_key(config, task, method_name, seed),
+            "result_format": RESULT_FORMAT,
             "score": json_float(info.final_reward),
             "best_sample_reward": json_float(info.best_reward),
             "zero_action_score": json_float(self.score(task, state0, init)),

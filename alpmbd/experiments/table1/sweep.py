@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from alpmbd import io, validation
+from alpmbd.experiments import common
 from alpmbd.experiments.table1 import cells as cells_lib
 from alpmbd.experiments.table1.config import Table1Config
 from alpmbd.experiments.table1.figures import plot_convergence, render_cells
@@ -50,13 +51,18 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
     out.mkdir(parents=True, exist_ok=True)
     record = config_record(config, runner)
     check_same_sweep(out / "config.json", record)
-    io.write_json(out / "config.json", record)
+    common.write_config(out, record)  # with "provenance", which check_same_sweep ignores
 
-    cells, todo, unreadable = cells_lib.scan_cells(config, tasks, out)
+    cells, todo, unreadable, stale = cells_lib.scan_cells(config, tasks, out)
     total = len(config.tasks) * len(config.methods) * config.seeds
     with tqdm(total=total, initial=total - len(todo), desc="table1", unit="cell", disable=not progress) as bar:
         for path in unreadable:
             bar.write(f"table1: {path} is corrupt or from another budget; running that cell again.")
+        if stale:
+            bar.write(
+                f"table1: {len(stale)} cell(s) in {out / 'cells'} have another result format than "
+                f"{cells_lib.RESULT_FORMAT} (older code); running them again."
+            )
         for task_name, m, s in todo:
             bar.set_description(f"table1 {task_name}/{m}/seed{s}")
             rec = runner.run_cell(config, task_name, m, s)
@@ -82,6 +88,8 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
         "cells_run": len(todo),
         "cells_reused": total - len(todo),
         "cells_rerun_unreadable": unreadable,
+        "cells_rerun_stale_format": stale,
+        "result_format": cells_lib.RESULT_FORMAT,
         "sweep_wall_s": time.perf_counter() - start,
     }
     payload = {

@@ -1,0 +1,67 @@
+"""Every subcommand's ``--help`` has a description, and lists the values of options that take one of a set."""
+
+import argparse
+
+import pytest
+
+from alpmbd import cli, methods
+from alpmbd.tasks import vehicle
+
+
+def _subparsers() -> dict[str, argparse.ArgumentParser]:
+    """``{subcommand: its parser}`` of the real CLI."""
+    parser = cli.build_parser()
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return dict(action.choices)
+
+
+SUBCOMMANDS = tuple(_subparsers())
+
+CHOICES = {
+    ("schedule", "kind"): ("vp", "lp"),
+    ("vehicle", "--method"): methods.method_names(),
+    ("train", "--observation"): vehicle.OBSERVATIONS,
+    ("evaluate", "--observation"): vehicle.OBSERVATIONS,
+}
+"""Options that must take one of a set (others keep the project's one-sentence error for a bad value)."""
+
+
+def _help(command: str, capsys) -> str:
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([command, "--help"])
+    assert exit_.value.code == 0
+    return capsys.readouterr().out
+
+
+def test_every_experiment_is_a_subcommand():
+    assert set(SUBCOMMANDS) >= {
+        "schedule", "numerics", "numerics2d", "table1", "vehicle", "train", "table2", "generalize", "evaluate",
+        "sweep", "demo",
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_help_has_a_description_and_lists_every_choice(command, capsys):
+    parser = _subparsers()[command]
+    assert parser.description and parser.description.strip().endswith(".")
+    text = _help(command, capsys)
+    flat = " ".join(text.split())  # argparse wraps long lines
+    assert " ".join(parser.description.split()) in flat
+    for action in parser._actions:
+        if action.choices is not None:
+            assert "{" + ",".join(action.choices) + "}" in flat, action.dest
+
+
+@pytest.mark.parametrize("command, option", sorted(CHOICES))
+def test_options_of_a_set_have_choices(command, option, capsys):
+    parser = _subparsers()[command]
+    (action,) = [a for a in parser._actions if option in a.option_strings or a.dest == option]
+    assert tuple(action.choices) == tuple(CHOICES[command, option])
+    assert "{" + ",".join(CHOICES[command, option]) + "}" in _help(command, capsys)
+
+
+def test_a_value_outside_the_choices_is_refused_by_argparse_with_exit_2(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["vehicle", "--method", "pid", "--out", "unused"])
+    assert exit_.value.code == 2
+    assert "invalid choice: 'pid'" in capsys.readouterr().err
