@@ -104,7 +104,7 @@ def test_reinforce_config_rejects_bad_input():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_too_small_sigma_max_increases(seed):
     """From sigma_max = 0.15 the start's infeasible region cannot be left in T <= 6 levels: it grows."""
-    space = spaces.ALPSpace(T_max=6)
+    space = spaces.ALPSpace(T_max=6, sigma_param="clip")
     start = reinforce.init_params(space)._replace(mean=jnp.asarray([0.15]), log_std=jnp.log(jnp.asarray([0.1])))
     result = reinforce.train(space, SHARED, QUALITY, jax.random.key(seed), params=start)
     assert result.curve[0]["z_mean_0"] == pytest.approx(0.15)
@@ -117,12 +117,12 @@ def penalized():
     """ALP-MBD and AVP-MBD trained with the same config and a large ``w_T``, ``T in 2..6``."""
     return {
         kind: reinforce.train(space, SHARED, QUALITY, jax.random.key(0))
-        for kind, space in (("alp", spaces.ALPSpace(T_max=6)), ("avp", spaces.AVPSpace(T_max=6)))
+        for kind, space in (("alp", spaces.ALPSpace(T_max=6, sigma_param="clip")), ("avp", spaces.AVPSpace(T_max=6)))
     }
 
 
 def test_compute_penalty_moves_T_down_and_its_absence_moves_T_up(penalized):
-    free = reinforce.train(spaces.ALPSpace(T_max=6), dataclasses.replace(SHARED, w_T=0.0), QUALITY, jax.random.key(0))
+    free = reinforce.train(spaces.ALPSpace(T_max=6, sigma_param="clip"), dataclasses.replace(SHARED, w_T=0.0), QUALITY, jax.random.key(0))
     for result in (free, penalized["alp"]):
         assert result.curve[0]["T_expected"] == pytest.approx(4.0)  # uniform over 2..6
     assert penalized["alp"].curve[-1]["T_expected"] < 3.5

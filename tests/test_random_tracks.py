@@ -28,17 +28,38 @@ def _episode(task, data, key, steps=40):
 
 
 def test_a_batch_of_two_tracks_gives_each_tracks_results_alone():
+    """Padding changes nothing, bit for bit; batching changes only float rounding.
+
+    The same track padded beyond its needs, alone or as a batch of one under ``vmap``,
+    gives the unpadded episode exactly. In a batch of two different tracks XLA's batched
+    kernels round differently: the first steps agree to 1e-5, after which the sampler
+    amplifies the rounding like any other perturbation of its random numbers.
+    """
     task = vehicle.make_task("s")
     pair = (tracks.S_TRACK, tracks.OVAL_TRACK)
     batch = track_io.stack_tracks(pair, max_pieces=8, max_obstacles=3)  # more padding than either needs
     keys = jax.random.split(jax.random.key(0), 2)
+    run = jax.jit(lambda d, k: _episode(task, d, k))
     together = jax.jit(jax.vmap(lambda d, k: _episode(task, d, k)))(batch, keys)
     for i, track in enumerate(pair):
         alone_task = vehicle.make_task(track)
         alone = jax.jit(lambda k, t=alone_task: _episode(t, None, k))(keys[i])
-        np.testing.assert_allclose(np.asarray(together.metrics.reward[i]), np.asarray(alone.metrics.reward), atol=1e-5)
-        np.testing.assert_array_equal(np.asarray(together.valid[i]), np.asarray(alone.valid))
-        np.testing.assert_allclose(np.asarray(together.states.pose[i]), np.asarray(alone.states.pose), atol=1e-4)
+        one = jax.tree_util.tree_map(lambda a, i=i: a[i], batch)
+        padded = run(one, keys[i])
+        single = jax.jit(jax.vmap(lambda d, k: _episode(task, d, k)))(
+            jax.tree_util.tree_map(lambda a: a[None], one), keys[i : i + 1]
+        )
+        for other in (padded, jax.tree_util.tree_map(lambda a: a[0], single)):
+            np.testing.assert_array_equal(np.asarray(other.metrics.reward), np.asarray(alone.metrics.reward))
+            np.testing.assert_array_equal(np.asarray(other.states.pose), np.asarray(alone.states.pose))
+        first = slice(0, 5)
+        np.testing.assert_allclose(
+            np.asarray(together.metrics.reward[i, first]), np.asarray(alone.metrics.reward[first]), atol=1e-5
+        )
+        np.testing.assert_allclose(
+            np.asarray(together.states.pose[i, first]), np.asarray(alone.states.pose[first]), atol=1e-5
+        )
+        assert int(together.valid[i].sum()) == int(alone.valid.sum()) == 40  # neither track ends in 40 steps
 
 
 def test_padding_does_not_change_the_observation_or_the_collision_test():
