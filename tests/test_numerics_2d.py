@@ -122,7 +122,9 @@ def penalized():
 
 
 def test_compute_penalty_moves_T_down_and_its_absence_moves_T_up(penalized):
-    free = reinforce.train(spaces.ALPSpace(T_max=6, sigma_param="clip"), dataclasses.replace(SHARED, w_T=0.0), QUALITY, jax.random.key(0))
+    free = reinforce.train(
+        spaces.ALPSpace(T_max=6, sigma_param="clip"), dataclasses.replace(SHARED, w_T=0.0), QUALITY, jax.random.key(0)
+    )
     for result in (free, penalized["alp"]):
         assert result.curve[0]["T_expected"] == pytest.approx(4.0)  # uniform over 2..6
     assert penalized["alp"].curve[-1]["T_expected"] < 3.5
