@@ -21,7 +21,7 @@ from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.policy_io import save_policy
 from alpmbd.adaptive.spaces import ALPSpace
 from alpmbd.experiments import evaluate, sweep
-from alpmbd.tasks import track_io, tracks, vehicle
+from alpmbd.tasks import track_gen, track_io, tracks, vehicle
 
 SIZES = {"num_samples": 8, "horizon": 8}
 CLI_SIZES = ["--samples", "8", "--horizon", "8", "--quiet"]
@@ -70,6 +70,13 @@ def pair(track_files):
     scheduler = evaluate.fixed_scheduler("lp", 3, {"sigma_max": 1.0}, num_samples=8)
     result = evaluate.evaluate_episodes(track_list, scheduler, groups=groups, seeds=2, seed=5, horizon=8, batch=3)
     return track_list, scheduler, result
+
+
+def test_track_groups_resolve_to_the_named_generated_tracks():
+    track_list, groups = evaluate.resolve_tracks("val,gen-10003,s")
+    assert [t.name for t in track_list] == [f"gen-{s}" for s in track_gen.VALIDATION_SEEDS] + ["gen-10003", "s"]
+    assert groups == ("val",) * 20 + ("gen-10003", "s")
+    assert track_list[20] == track_gen.track_from_seed(10_003)
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +186,10 @@ def bad_track_file(tmp_path) -> str:
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["evaluate", "--method", "lp", "--tracks", "moon"], "tracks must be test, s, oval, eight or a path ending"),
+        (
+            ["evaluate", "--method", "lp", "--tracks", "moon"],
+            "tracks must be test, val, s, oval, eight, gen-<seed> or a path ending",
+        ),
         (["evaluate", "--method", "lp", "--tracks", "BAD"], "field 'start' is missing"),
         (["evaluate", "--method", "lp", "--tracks", "s,no/such.json"], "does not exist"),
         (["evaluate", "--method", "lp", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
@@ -191,7 +201,7 @@ def bad_track_file(tmp_path) -> str:
         (["evaluate", "--method", "vp", "--sigma-max", "1"], "--sigma-max applies to --method lp, not vp."),
         (["evaluate", "--method", "lp", "--sigma-max", "-1"], "sigma_max must be finite and > 0, got -1."),
         (["evaluate", "--method", "xyz"], "method must be one of"),
-        (["sweep", "--tracks", "moon"], "tracks must be test, s, oval, eight"),
+        (["sweep", "--tracks", "moon"], "tracks must be test, val, s, oval, eight"),
         (["sweep", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
         (["sweep", "--tracks", "s", "--policies", "no/such/dir"], "is neither an alpmbd evaluate folder"),
     ],

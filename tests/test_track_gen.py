@@ -159,6 +159,16 @@ def test_test_seeds_are_held_out():
     assert sorted({len(t.obstacles) for t in test_set}) == [0, 1, 2, 3]
 
 
+def test_validation_seeds_are_disjoint_from_training_and_test():
+    low, high = track_gen.TRAINING_SEED_RANGE
+    val = set(track_gen.VALIDATION_SEEDS)
+    assert len(val) == 20 and not val & set(track_gen.TEST_SEEDS) and not val & set(range(low, high))
+    tracks = track_gen.validation_tracks()
+    assert [t.name for t in tracks] == [f"gen-{s}" for s in track_gen.VALIDATION_SEEDS]
+    test_shapes = {dataclasses.replace(t, name="") for t in track_gen.test_tracks()}
+    assert not {dataclasses.replace(t, name="") for t in tracks} & test_shapes
+
+
 def test_validate_track_rejects_a_blocked_road_only():
     wall = tracks.Obstacle(cx=3.0, cy=0.0, half_length=0.5, half_width=2.5)  # across the S's first straight
     with pytest.raises(InputError, match=r"block the whole road at arc length 2\.\d m"):

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
+import re
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -49,6 +50,12 @@ from alpmbd.tasks import tracks as tracks_lib
 
 TEST_GROUP = "test"
 """The ``--tracks`` name of the 50 held-out generated tracks (:func:`alpmbd.tasks.track_gen.test_tracks`)."""
+
+VALIDATION_GROUP = "val"
+"""The ``--tracks`` name of the 20 validation tracks (:func:`alpmbd.tasks.track_gen.validation_tracks`)."""
+
+TRACK_GROUPS = {TEST_GROUP: track_gen.test_tracks, VALIDATION_GROUP: track_gen.validation_tracks}
+"""Named sets of generated tracks that ``--tracks`` accepts beside single tracks."""
 
 DEFAULT_T = 17
 """``T`` of a fixed method when none is given."""
@@ -170,16 +177,18 @@ def policy_scheduler(
 
 # -- tracks ---------------------------------------------------------------------------------
 def parse_tracks(spec: str) -> tuple[str, ...]:
-    """The groups of a ``--tracks`` value: comma-separated ``test``, ``s``, ``oval``, ``eight`` or ``*.json``.
+    """The groups of a ``--tracks`` value: comma-separated ``test``, ``val``, ``s``, ``oval``, ``eight``,
+    ``gen-<seed>`` or ``*.json``.
 
     Checks the names only (files are read by :func:`resolve_tracks`).
     """
     parts = tuple(p.strip() for p in str(spec).split(","))
-    allowed = (TEST_GROUP, *tracks_lib.TRACKS)
+    allowed = (*TRACK_GROUPS, *tracks_lib.TRACKS)
     for part in parts:
-        if part not in allowed and not part.lower().endswith(".json"):
+        if part not in allowed and not part.lower().endswith(".json") and not re.fullmatch(r"gen-\d+", part):
             raise validation.InputError(
-                f"tracks must be {', '.join(allowed)} or a path ending in .json (comma-separated); got {part!r}."
+                f"tracks must be {', '.join(allowed)}, gen-<seed> or a path ending in .json (comma-separated); "
+                f"got {part!r}."
             )
     seen = [p for i, p in enumerate(parts) if p in parts[:i]]
     if seen:
@@ -192,7 +201,7 @@ def resolve_tracks(spec: str) -> tuple[tuple[tracks_lib.Track, ...], tuple[str, 
     all_tracks: list[tracks_lib.Track] = []
     groups: list[str] = []
     for group in parse_tracks(spec):
-        members = track_gen.test_tracks() if group == TEST_GROUP else (track_io.resolve_track(group),)
+        members = TRACK_GROUPS[group]() if group in TRACK_GROUPS else (track_io.resolve_track(group),)
         all_tracks += members
         groups += [group] * len(members)
     return tuple(all_tracks), tuple(groups)
@@ -689,7 +698,9 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--beta0", type=float, default=None, help=f"VP first beta [{schedules.DEFAULT_BETA0}]")
     p.add_argument("--beta1", type=float, default=None, help=f"VP last beta [{schedules.DEFAULT_BETA1}]")
     p.add_argument(
-        "--tracks", default=TEST_GROUP, help="test, s, oval, eight or FILE.json, comma-separated groups [test]"
+        "--tracks",
+        default=TEST_GROUP,
+        help="test, val, s, oval, eight, gen-<seed> or FILE.json, comma-separated groups [test]",
     )
     p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")

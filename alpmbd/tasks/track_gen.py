@@ -33,7 +33,9 @@ satisfies all of them by construction; ``tests/test_track_gen.py`` checks the re
 an independent footprint sweep.
 
 Held-out test set: :data:`TEST_SEEDS` (10_000 .. 10_049); training draws its seeds from
-``[0, 10_000)`` (:func:`training_track`), so the two never share a track.
+``[0, 10_000)`` (:func:`training_track`), so the two never share a track. A third, disjoint
+set, :data:`VALIDATION_SEEDS` (20_000 .. 20_019), is for choices made after training (which
+run ships), so that the test set is never used to choose anything.
 
 Units: metres and radians. The generator runs on the host (NumPy), once per track, with a
 NumPy generator seeded from the JAX key: the same key always gives the same track.
@@ -53,6 +55,9 @@ from alpmbd.tasks import tracks
 
 TEST_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_050))
 """The held-out test tracks: ``track_from_seed(s)`` for these 50 seeds. Training never uses them."""
+
+VALIDATION_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_020))
+"""The validation tracks: for model selection after training; disjoint from training and test."""
 
 TRAINING_SEED_RANGE: tuple[int, int] = (0, 10_000)
 """Training tracks are ``track_from_seed(s)`` with ``s`` in ``[low, high)``, disjoint from :data:`TEST_SEEDS`."""
@@ -384,6 +389,11 @@ def test_tracks(config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track
 
 
 test_tracks.__test__ = False  # not a pytest test, even when imported into a test module
+
+
+def validation_tracks(config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track, ...]:
+    """The 20 validation tracks of :data:`VALIDATION_SEEDS`, in order (for choosing among trained runs)."""
+    return tuple(track_from_seed(s, config) for s in VALIDATION_SEEDS)
 
 
 @functools.lru_cache(maxsize=4)
