@@ -298,9 +298,12 @@ def check_inputs(
     schedule: schedules_lib.Schedule,
     shape: tuple[int, int] | None = None,
 ) -> None:
-    """Validate concrete inputs of a solve; raises :class:`~alpmbd.validation.InputError`."""
-    validation.check_int_at_least("T", T, 2)
-    schedule.validate()
+    """Validate concrete inputs of a solve; raises :class:`~alpmbd.validation.InputError`.
+
+    Checks ``T >= 2``, the schedule's parameters and that its stds are finite in float32 at
+    this ``T`` (:func:`alpmbd.schedules.check_float32`), and ``init_mean``'s shape.
+    """
+    schedules_lib.check_float32(schedule, T)
     init_shape = tuple(np.shape(init_mean))
     validation.check_shape("init_mean", init_shape, shape if shape is not None else (None, None))
 

@@ -170,6 +170,10 @@ def test_sampler_is_vmappable_over_T():
         (lambda s: s(jax.random.key(0), jnp.zeros((H, NU)), 5, LPSchedule(0.0)), "sigma_max must be finite and > 0"),
         (lambda s: s(jax.random.key(0), jnp.zeros((H, NU)), 5, VPSchedule(2.0, 0.1)), "beta0 must lie in (0, 1)"),
         (lambda s: s(jax.random.key(0), jnp.zeros(H), 5, LPSchedule()), "init_mean must have shape (any, any)"),
+        (
+            lambda s: s(jax.random.key(0), jnp.zeros((H, NU)), 2000, VPSchedule(0.1, 0.5)),
+            "overflows float32 at its top level",
+        ),
     ],
 )
 def test_bad_solve_inputs(call, message):

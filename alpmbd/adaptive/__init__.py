@@ -4,7 +4,7 @@ from alpmbd.adaptive.controller import AdaptiveController, AdaptiveStepInfo
 from alpmbd.adaptive.distributions import ScheduleAction, ScheduleDist
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
-from alpmbd.adaptive.policy_io import load_policy, save_policy
+from alpmbd.adaptive.policy_io import load_policy, observation_kind, save_policy
 from alpmbd.adaptive.spaces import ALPSpace, AVPSpace
 
 __all__ = [
@@ -18,5 +18,6 @@ __all__ = [
     "SchedulerEnv",
     "SchedulerPolicy",
     "load_policy",
+    "observation_kind",
     "save_policy",
 ]
