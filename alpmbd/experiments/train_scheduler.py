@@ -423,36 +423,25 @@ def format_summary(payload: dict) -> str:
 
 def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
     """Refuse, in one sentence, a ``train --resume`` flag whose value differs from the run's config."""
-    run_values = {
-        "--scheduler": config.scheduler,
-        "--track": config.track,
-        "--observation": config.observation,
-        "--train-tracks": config.train_tracks,
-        "--w-T": config.w_T,
-        "--envs": config.ppo.num_envs,
-        "--rollout": config.ppo.num_steps,
-        "--seed": config.ppo.seed,
-        "--lr": config.ppo.learning_rate,
-        "--ent-coef": config.ppo.ent_coef,
-        "--gamma": config.ppo.gamma,
-    }
-    given = {
-        "--scheduler": args.scheduler,
-        "--track": args.track,
-        "--observation": args.observation,
-        "--train-tracks": args.train_tracks,
-        "--w-T": args.w_T,
-        "--envs": args.envs,
-        "--rollout": args.rollout,
-        "--seed": args.seed,
-        "--lr": args.lr,
-        "--ent-coef": args.ent_coef,
-        "--gamma": args.gamma,
-    }
-    for flag, value in given.items():
-        if value is not None and value != run_values[flag]:
+    # (flag, its argparse attribute, the run's value)
+    table = (
+        ("--scheduler", "scheduler", config.scheduler),
+        ("--track", "track", config.track),
+        ("--observation", "observation", config.observation),
+        ("--train-tracks", "train_tracks", config.train_tracks),
+        ("--w-T", "w_T", config.w_T),
+        ("--envs", "envs", config.ppo.num_envs),
+        ("--rollout", "rollout", config.ppo.num_steps),
+        ("--seed", "seed", config.ppo.seed),
+        ("--lr", "lr", config.ppo.learning_rate),
+        ("--ent-coef", "ent_coef", config.ppo.ent_coef),
+        ("--gamma", "gamma", config.ppo.gamma),
+    )
+    for flag, attr, run_value in table:
+        value = getattr(args, attr)
+        if value is not None and value != run_value:
             raise validation.InputError(
-                f"{flag} {value} conflicts with the run in {args.resume}, which has {run_values[flag]}; "
+                f"{flag} {value} conflicts with the run in {args.resume}, which has {run_value}; "
                 "a resumed run keeps its config (only --steps may raise its total)."
             )
     if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
