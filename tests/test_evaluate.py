@@ -152,6 +152,18 @@ def test_cli_evaluate_writes_the_records_the_api_gives(track_files, pair, tmp_pa
     assert json.loads((out / "config.json").read_text())["tracks"] == track_files
 
 
+def test_cli_temperature_reaches_the_sampler(track_files, pair, tmp_path):
+    out = tmp_path / "hot"
+    argv = ["evaluate", "--method", "lp", "--T", "3", "--sigma-max", "1", "--tracks", track_files, "--temperature", "5"]
+    assert (
+        cli.main([*argv, "--seeds", "2", "--seed", "5", "--batch", "3", *CLI_SIZES, "--quiet", "--out", str(out)]) == 0
+    )
+    assert json.loads((out / "config.json").read_text())["temperature"] == 5.0
+    hot = [r["reward"] for r in json.loads((out / "episodes.json").read_text())["episodes"]]
+    cold = [r["reward"] for r in pair[2]["episodes"]]  # the same episodes at the default 0.1
+    assert len(hot) == len(cold) and all(h != c for h, c in zip(hot, cold, strict=True))
+
+
 def test_policy_path_chooses_T_in_range_with_a_measured_latency_per_T(track_files, policy_dir, tmp_path):
     config = evaluate.EvaluateConfig(policy=str(policy_dir), tracks=track_files, batch=2, **SIZES)
     payload = evaluate.run(config, tmp_path / "alp", progress=False)
@@ -201,6 +213,8 @@ def bad_track_file(tmp_path) -> str:
         (["evaluate", "--method", "vp", "--sigma-max", "1"], "--sigma-max applies to --method lp, not vp."),
         (["evaluate", "--method", "lp", "--sigma-max", "-1"], "sigma_max must be finite and > 0, got -1."),
         (["evaluate", "--method", "xyz"], "method must be one of"),
+        (["evaluate", "--method", "lp", "--temperature", "0"], "temperature must be finite and > 0, got 0."),
+        (["sweep", "--temperature", "-1"], "temperature must be finite and > 0, got -1."),
         (["sweep", "--tracks", "moon"], "tracks must be test, val, s, oval, eight"),
         (["sweep", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
         (["sweep", "--tracks", "s", "--policies", "no/such/dir"], "is neither an alpmbd evaluate folder"),

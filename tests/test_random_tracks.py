@@ -211,6 +211,7 @@ def test_train_resume_refuses_a_flag_that_conflicts_with_the_runs_config(tmp_pat
         (["--observation", "preview"], "--observation preview conflicts"),
         (["--track", "s"], "--track s conflicts"),
         (["--w-T", "0.5"], "--w-T 0.5 conflicts"),
+        (["--temperature", "0.3"], "--temperature 0.3 conflicts with the run in"),
         (["--out", str(tmp_path / "elsewhere")], "conflicts with --resume"),
     ):
         assert cli.main(["train", "--resume", str(tmp_path / "r"), *flags, "--quiet"]) == 2

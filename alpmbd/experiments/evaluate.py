@@ -674,6 +674,7 @@ def _cmd(args: argparse.Namespace) -> int:
         observation=args.observation,
         num_samples=args.samples,
         horizon=args.horizon,
+        temperature=args.temperature,
         batch=args.batch,
     )
     out = common.out_dir(args, "evaluate")
@@ -681,6 +682,20 @@ def _cmd(args: argparse.Namespace) -> int:
     print(format_summary(payload))
     print(f"results: {out / 'summary.json'}, {out / 'episodes.json'}")
     return 0
+
+
+def add_sampler_args(p: argparse.ArgumentParser) -> None:
+    """The sampler and batching options ``evaluate`` and ``sweep`` share: ``--samples``, ``--horizon``,
+    ``--temperature``, ``--batch`` (read back as ``args.samples``, ``args.horizon``, ...)."""
+    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
+    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    p.add_argument(
+        "--temperature",
+        type=float,
+        default=0.1,
+        help="softmax weighting temperature lambda > 0 of every method and policy [0.1, the vehicle task's]",
+    )
+    p.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"episodes per compiled batch [{DEFAULT_BATCH}]")
 
 
 def add_subcommand(subparsers) -> None:
@@ -707,8 +722,6 @@ def add_subcommand(subparsers) -> None:
     p.add_argument(
         "--observation", default=None, choices=vehicle.OBSERVATIONS, help="what the policy reads [the policy's; paper]"
     )
-    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
-    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
-    p.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"episodes per compiled batch [{DEFAULT_BATCH}]")
+    add_sampler_args(p)
     common.add_run_args(p, "evaluate")
     p.set_defaults(func=_cmd)

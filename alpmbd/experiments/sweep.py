@@ -531,6 +531,7 @@ def _cmd(args: argparse.Namespace) -> int:
         quick=args.quick,
         num_samples=args.samples,
         horizon=args.horizon,
+        temperature=args.temperature,
         batch=args.batch,
         retime=args.retime,
     )
@@ -559,8 +560,6 @@ def add_subcommand(subparsers) -> None:
         action="store_true",
         help="re-measure the latency of every finished grid point (run it with nothing else on the machine)",
     )
-    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
-    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
-    p.add_argument("--batch", type=int, default=evaluate.DEFAULT_BATCH, help="episodes per compiled batch [26]")
+    evaluate.add_sampler_args(p)
     common.add_run_args(p, "sweep")
     p.set_defaults(func=_cmd)

@@ -100,6 +100,7 @@ class TrainConfig:
         validation.check_int_at_least("train_tracks", self.train_tracks, 1)
         validation.check_choice("observation", self.observation, vehicle.OBSERVATIONS)
         validation.check_int_at_least("num_samples", self.num_samples, 1)
+        validation.check_positive("temperature", self.temperature)
         validation.check_int_at_least("checkpoint_every", self.checkpoint_every, 1)
         if not self.w_T >= 0:
             raise validation.InputError(f"w_T must be >= 0, got {self.w_T}.")
@@ -430,6 +431,7 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         ("--observation", "observation", config.observation),
         ("--train-tracks", "train_tracks", config.train_tracks),
         ("--w-T", "w_T", config.w_T),
+        ("--temperature", "temperature", config.temperature),
         ("--envs", "envs", config.ppo.num_envs),
         ("--rollout", "rollout", config.ppo.num_steps),
         ("--seed", "seed", config.ppo.seed),
@@ -471,6 +473,7 @@ def _cmd(args: argparse.Namespace) -> int:
             observation=args.observation or base.observation,
             train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
             w_T=base.w_T if args.w_T is None else args.w_T,
+            temperature=base.temperature if args.temperature is None else args.temperature,
             ppo=dataclasses.replace(base.ppo, **ppo_fields),
         )
         if args.steps is not None:
@@ -501,6 +504,9 @@ def add_subcommand(subparsers) -> None:
     steps_help = "total environment steps (sets the iterations; with --resume, raises them)"
     p.add_argument("--steps", type=int, default=None, help=steps_help)
     p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")
+    p.add_argument(
+        "--temperature", type=float, default=None, help="the sampler's softmax weighting temperature > 0 [0.1]"
+    )
     p.add_argument("--envs", type=int, default=None, help="parallel environments >= 1 [8]")
     p.add_argument("--rollout", type=int, default=None, help="steps per environment per iteration >= 1 [64]")
     p.add_argument("--seed", type=int, default=None, help="seed [0]")
