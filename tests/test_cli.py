@@ -70,7 +70,6 @@ def test_schedule_plot(tmp_path, capsys):
         (["schedule", "vp", "--T", "4", "--sigma-max", "1"], "--sigma-max applies to the lp schedule"),
         (["schedule", "lp", "--T", "4", "--beta0", "0.1"], "--beta0/--beta1 apply to the vp schedule, not lp."),
         (["numerics", "--seeds", "0", "--out", "unused"], "--seeds must be an integer >= 1, got 0."),
-        (["train", "--scheduler", "xyz", "--out", "unused"], "scheduler must be one of"),
         (["train", "--w-T", "-1", "--out", "unused"], "w_T must be >= 0, got -1.0."),
         (["train", "--resume", "no/such/run"], "does not exist"),
         (["table2", "--policy", "no/such/policy", "--out", "unused"], "does not exist"),

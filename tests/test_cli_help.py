@@ -5,6 +5,7 @@ import argparse
 import pytest
 
 from alpmbd import cli, methods
+from alpmbd.adaptive.spaces import space_kinds
 from alpmbd.tasks import vehicle
 
 
@@ -22,6 +23,8 @@ CHOICES = {
     ("vehicle", "--method"): methods.method_names(),
     ("train", "--observation"): vehicle.OBSERVATIONS,
     ("evaluate", "--observation"): vehicle.OBSERVATIONS,
+    ("evaluate", "--method"): methods.method_names(),
+    ("train", "--scheduler"): space_kinds(),
 }
 """Options that must take one of a set (others keep the project's one-sentence error for a bad value)."""
 
@@ -60,8 +63,11 @@ def test_options_of_a_set_have_choices(command, option, capsys):
     assert "{" + ",".join(CHOICES[command, option]) + "}" in _help(command, capsys)
 
 
-def test_a_value_outside_the_choices_is_refused_by_argparse_with_exit_2(capsys):
+@pytest.mark.parametrize("command, option", sorted(c for c in CHOICES if c[1].startswith("--")))
+def test_a_value_outside_the_choices_is_refused_by_argparse_with_exit_2(command, option, tmp_path, capsys):
+    out = tmp_path / "unused"
     with pytest.raises(SystemExit) as exit_:
-        cli.main(["vehicle", "--method", "pid", "--out", "unused"])
+        cli.main([command, option, "pid", "--out", str(out)])
     assert exit_.value.code == 2
-    assert "invalid choice: 'pid'" in capsys.readouterr().err
+    assert f"argument {option}: invalid choice: 'pid'" in capsys.readouterr().err
+    assert not out.exists()

@@ -212,7 +212,6 @@ def bad_track_file(tmp_path) -> str:
         (["evaluate", "--policy", "POLICY", "--T", "5"], "apply to --method, not --policy"),
         (["evaluate", "--method", "vp", "--sigma-max", "1"], "--sigma-max applies to --method lp, not vp."),
         (["evaluate", "--method", "lp", "--sigma-max", "-1"], "sigma_max must be finite and > 0, got -1."),
-        (["evaluate", "--method", "xyz"], "method must be one of"),
         (["evaluate", "--method", "lp", "--temperature", "0"], "temperature must be finite and > 0, got 0."),
         (["sweep", "--temperature", "-1"], "temperature must be finite and > 0, got -1."),
         (["sweep", "--tracks", "moon"], "tracks must be test, val, s, oval, eight"),

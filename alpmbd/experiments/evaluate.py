@@ -290,7 +290,9 @@ def add_subcommand(subparsers) -> None:
         "default), episodes batched; writes episodes.json, summary.json and config.json to --out.",
     )
     p.add_argument("--policy", default=None, metavar="DIR", help="a trained policy folder (or give --method)")
-    p.add_argument("--method", default=None, help=f"a fixed-schedule method: {', '.join(methods.method_names())}")
+    p.add_argument(
+        "--method", default=None, choices=methods.method_names(), help="a fixed-schedule method (or give --policy)"
+    )
     p.add_argument("--T", type=int, default=None, help=f"the method's noise levels, >= 2 [{DEFAULT_T}]")
     p.add_argument("--sigma-max", type=float, default=None, help=f"LP top std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
     p.add_argument("--beta0", type=float, default=None, help=f"VP first beta [{schedules.DEFAULT_BETA0}]")

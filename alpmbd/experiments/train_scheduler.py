@@ -491,7 +491,7 @@ def add_subcommand(subparsers) -> None:
         description="Train an ALP or AVP noise scheduler with PPO on the vehicle task; writes the policy, "
         "checkpoints, curve.csv, config.json and provenance.json to the run folder (--resume continues one).",
     )
-    p.add_argument("--scheduler", default=None, help=f"{' or '.join(space_kinds())} [alp]")
+    p.add_argument("--scheduler", default=None, choices=space_kinds(), help="the scheduler's action space [alp]")
     p.add_argument(
         "--track",
         default=None,
