@@ -170,18 +170,16 @@ def test_train_config_names_the_bad_field_of_a_track_file(tmp_path):
     assert math.isclose(task.track.length, tracks.S_TRACK.length)
 
 
+def _tiny_run_config(**fields) -> ts.TrainConfig:
+    """A two-iteration run on a bank of 4 random tracks at tiny sizes (``fields`` override)."""
+    ppo_config = ppo.PPOConfig(num_envs=2, num_steps=4, iterations=2, minibatches=2, epochs=1)
+    return ts.TrainConfig(train_tracks=4, T_max=6, num_samples=8, horizon=8, hidden=(8,), ppo=ppo_config, **fields)
+
+
 def test_a_training_run_records_its_observation_code_revision_and_library_versions(tmp_path):
     from alpmbd.adaptive import policy_io
 
-    config = ts.TrainConfig(
-        observation="preview",
-        train_tracks=4,
-        T_max=6,
-        num_samples=8,
-        horizon=8,
-        hidden=(8,),
-        ppo=ppo.PPOConfig(num_envs=2, num_steps=4, iterations=2, minibatches=2, epochs=1),
-    )
+    config = _tiny_run_config(observation="preview")
     ts.train(config, tmp_path / "r", progress=False, stop_after=1)
     ts.train(config, tmp_path / "r", resume=True, progress=False)
     policy, _, meta = policy_io.load_policy(tmp_path / "r")
@@ -196,14 +194,7 @@ def test_a_training_run_records_its_observation_code_revision_and_library_versio
 def test_train_resume_refuses_a_flag_that_conflicts_with_the_runs_config(tmp_path, capsys):
     from alpmbd import cli
 
-    config = ts.TrainConfig(
-        train_tracks=4,
-        T_max=6,
-        num_samples=8,
-        horizon=8,
-        hidden=(8,),
-        ppo=ppo.PPOConfig(num_envs=2, num_steps=4, iterations=2, minibatches=2, epochs=1),
-    )
+    config = _tiny_run_config()
     ts.train(config, tmp_path / "r", progress=False, stop_after=1)
     before = {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()}
     for flags, named in (
