@@ -324,3 +324,39 @@ def test_the_sweep_identity_ignores_the_provenance_of_config_json(tmp_path):
     common.write_config(tmp_path, _record(defaults))
     assert json.loads((tmp_path / "config.json").read_text())["provenance"]["code_revision"] != old["provenance"]
     sweep.check_same_sweep(tmp_path / "config.json", _record(defaults))
+
+
+def test_a_sweep_split_into_seed_jobs_scans_and_assembles_only_its_seeds(tmp_path):
+    """``--seeds A:B`` runs seeds A..B-1 into a shared ``--out``; a run over all seeds assembles every job's cells."""
+    assert (
+        table1.parse_seeds("5") == (0, 5)
+        and table1.parse_seeds("3:4") == (3, 1)
+        and table1.parse_seeds("0:2") == (0, 2)
+    )
+    for bad, message in [
+        ("0", "--seeds must be an integer >= 1, got 0."),
+        ("4:3", "0 <= A < B, got '4:3'."),
+        ("a:b", "A:B"),
+    ]:
+        with pytest.raises(InputError, match=message) as err:
+            table1.parse_seeds(bad)
+        assert len(str(err.value).splitlines()) == 1
+    with pytest.raises(InputError, match="first seed must be an integer >= 0, got -1."):
+        table1.Table1Config(first_seed=-1)
+    job = table1.Table1Config(tasks=("hopper",), methods=("lp",), seeds=2, first_seed=3, num_samples=16, T=3)
+    assert list(job.seed_range) == [3, 4]
+    tasks = {"hopper": _fake_task("hopper")}
+    for s in (0, 1, 2, 3):  # cells another job (0..2) and this one (3) wrote into the shared folder
+        table1.write_cell(tmp_path, _cell(job, "hopper", "lp", s, 0.1 * s) | {"result_format": table1.RESULT_FORMAT})
+    done, todo, _, _ = table1.scan_cells(job, tasks, tmp_path)
+    assert sorted(done) == [("hopper", "lp", 3)] and todo == [("hopper", "lp", 4)]
+    cells = {
+        k: table1.read_cell(table1.cell_path(tmp_path, *k), table1.cell_key(job, tasks["hopper"], "lp", k[2]))
+        for k in [("hopper", "lp", s) for s in range(4)]
+    }
+    row = table1.assemble(job, cells)["hopper"]["methods"]["lp"]
+    assert row["per_seed"] == [pytest.approx(0.3)] and row["seeds_done"] == 1
+    everything = dataclasses.replace(job, seeds=4, first_seed=0)
+    done, todo, _, _ = table1.scan_cells(everything, tasks, tmp_path)
+    assert len(done) == 4 and todo == []
+    assert table1.assemble(everything, done)["hopper"]["methods"]["lp"]["per_seed"] == pytest.approx([0, 0.1, 0.2, 0.3])

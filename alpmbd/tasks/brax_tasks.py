@@ -65,8 +65,9 @@ if TYPE_CHECKING:  # annotations only: Brax itself is imported on first use
 Array = jax.Array
 RewardFn = Callable[[Array], Array]
 
-BACKENDS = ("positional", "generalized", "spring", "mjx")
-"""Brax physics pipelines accepted as a backend override."""
+BACKENDS = ("positional", "generalized", "mjx", "mujoco")
+"""Backends accepted as an override: Brax's ``positional``, ``generalized`` and ``mjx`` pipelines, and
+``mujoco`` (MuJoCo's C engine on the ``mjx`` backend's model, :mod:`alpmbd.tasks.mujoco_rollout`)."""
 FLOAT_BYTES = 4
 ROLLOUT_STATE_COPIES = 24
 """Upper bound on live copies of one sample's Brax state during a rollout (memory estimate).
@@ -373,15 +374,23 @@ class BraxTask:
         return html.render(self.env.sys.tree_replace({"opt.timestep": self.env.dt}), frames)
 
 
-def make_task(name: str, backend: str | None = None) -> BraxTask:
+def make_task(name: str, backend: str | None = None, threads: int | None = None) -> BraxTask:
     """Build a Table I task by name (a key of :data:`TASK_SPECS`); ``backend`` overrides the spec's.
 
+    ``backend="mujoco"`` gives a :class:`~alpmbd.tasks.mujoco_rollout.MujocoTask` (same
+    interface) on ``threads`` threads (default: every usable core); ``threads`` is ignored
+    by the Brax backends.
+
     Raises:
-      InputError: for an unknown task or backend.
+      InputError: for an unknown task or backend, or (``mujoco``) a bad thread count.
     """
     spec = get_task_spec(name)
     backend = spec.backend if backend is None else backend
     validation.check_choice("backend", backend, BACKENDS)
+    if backend == "mujoco":
+        from alpmbd.tasks import mujoco_rollout
+
+        return mujoco_rollout.make_mujoco_task(name, spec.temperature, spec.label, threads)
     return BraxTask(name=name, backend=backend, env=spec.make_env(backend), temperature=spec.temperature)
 
 
@@ -397,10 +406,18 @@ def estimate_solve_bytes(task: BraxTask, num_samples: int, horizon: int, history
     ``4 * [N * (ROLLOUT_STATE_COPIES * S + 2 H) + N H nu (6 + C) + C N * 3]`` with ``S``
     the floats of one env state, ``C`` the recorded history levels: per sample, the
     rollout's live states and its rewards; the sampler's noise, samples and their
-    temporaries, and the history of samples, rewards and weights.
+    temporaries, and the history of samples, rewards and weights. On ``mujoco`` the
+    rollout's states are the C engine's float64 host buffers, at most
+    :data:`~alpmbd.tasks.mujoco_rollout.BUFFER_BYTES` per call (one rollout if larger).
     """
     S = task.state_floats()
     N, H, C, nu = int(num_samples), int(horizon), int(history), task.nu
+    if task.backend == "mujoco":  # states live in the C engine's host buffers, bounded per call
+        sampler = N * (2 * S + 2 * H) + N * H * nu * (6 + C) + 3 * C * N
+        from alpmbd.tasks.mujoco_rollout import BUFFER_BYTES
+
+        per_rollout = task.engine.bytes_per_rollout(H)
+        return FLOAT_BYTES * sampler + min(N * per_rollout, max(per_rollout, BUFFER_BYTES))
     floats = N * (ROLLOUT_STATE_COPIES * S + 2 * H) + N * H * nu * (6 + C) + 3 * C * N
     return FLOAT_BYTES * floats
 

@@ -82,6 +82,7 @@ __all__ = [
     "format_summary",
     "host_device_flags",
     "make_method",
+    "parse_seeds",
     "plot_convergence",
     "prepare_devices",
     "read_cell",
@@ -101,17 +102,41 @@ def _split(value: str | None, name: str) -> tuple[str, ...] | None:
     return items
 
 
+def parse_seeds(value: str) -> tuple[int, int]:
+    """``(first_seed, count)`` of ``--seeds``: ``K`` (seeds 0 .. K-1) or ``A:B`` (seeds A .. B-1, as a slice)."""
+    text = str(value).strip()
+    message = f"--seeds must be an integer K >= 1 or A:B with integers 0 <= A < B, got {value!r}."
+    try:
+        a, b = (int(v) for v in text.split(":")) if ":" in text else (0, int(text))
+    except ValueError:
+        raise validation.InputError(message) from None
+    if ":" not in text:
+        validation.check_int_at_least("--seeds", b, 1)
+    elif a < 0 or b <= a:
+        raise validation.InputError(message)
+    return a, b - a
+
+
 def _cmd(args: argparse.Namespace) -> int:
     if args.devices is not None:
         validation.check_int_at_least("--devices", args.devices, 1)
+    if args.threads is not None:
+        from alpmbd.tasks import mujoco_rollout
+
+        mujoco_rollout.check_threads(args.threads)
+    # the mujoco backend's C threads use the cores: one JAX device for the sampler, unless asked
+    devices = 1 if args.devices is None and args.backend == "mujoco" else args.devices
+    first_seed, seeds = parse_seeds(args.seeds)
     defaults = Table1Config()
     config = Table1Config(
         scale=args.scale,
         tasks=_split(args.tasks, "tasks") or defaults.tasks,
         methods=_split(args.methods, "methods") or defaults.methods,
-        seeds=args.seeds,
-        devices=args.devices,
+        seeds=seeds,
+        first_seed=first_seed,
+        devices=devices,
         backend=args.backend,
+        threads=args.threads,
         temperature=args.temperature,
         num_samples=args.samples,
         T=args.T,
@@ -119,7 +144,7 @@ def _cmd(args: argparse.Namespace) -> int:
         render=not args.no_render,
     )
     out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
-    prepare_devices(args.devices)  # after the checks, so bad input leaves XLA_FLAGS alone
+    prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
     if payload.get("cells_rerun_stale_format"):
@@ -147,7 +172,12 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--scale", default="quick", help=f"{scales} [quick]")
     p.add_argument("--tasks", default=None, help=f"comma-separated: {','.join(brax_tasks.TASKS)} [all]")
     p.add_argument("--methods", default=None, help=f"comma-separated: {','.join(methods_lib.method_names())} [all]")
-    p.add_argument("--seeds", type=int, default=5, help="seeds 0..K-1 per task and method, >= 1 [5]")
+    p.add_argument(
+        "--seeds",
+        default="5",
+        help="K: seeds 0..K-1 per task and method; A:B: seeds A..B-1 only (one job of a sweep split into "
+        "jobs that share --out; a final run over all seeds assembles the table) [5]",
+    )
     p.add_argument(
         "--devices",
         type=int,
@@ -157,7 +187,14 @@ def add_subcommand(subparsers) -> None:
     p.add_argument(
         "--backend",
         default=None,
-        help=f"Brax backend for every task: {', '.join(brax_tasks.BACKENDS)} [each task's default]",
+        help=f"backend for every task: {', '.join(brax_tasks.BACKENDS)} (mujoco: MuJoCo's C engine on "
+        "CPU threads, one JAX device) [each task's default]",
+    )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads of the mujoco backend's rollout pool, 1 to the usable cores [all usable cores]",
     )
     p.add_argument(
         "--temperature",

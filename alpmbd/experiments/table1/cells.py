@@ -95,7 +95,7 @@ def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list
     done, todo, unreadable, stale = {}, [], [], []
     for task_name in config.tasks:
         for method in config.methods:
-            for seed in range(config.seeds):
+            for seed in config.seed_range:
                 path = cell_path(out, task_name, method, seed)
                 record = read_cell(path, cell_key(config, tasks[task_name], method, seed))
                 if record is None:

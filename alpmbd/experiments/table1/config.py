@@ -56,9 +56,14 @@ class Table1Config:
         (default: all, in the paper's row order).
       methods: methods to run (columns), from :data:`alpmbd.methods.METHOD_SPECS`
         (default: every method registered when the config is made).
-      seeds: seeds ``0 .. seeds-1`` per (task, method), >= 1.
+      seeds: how many seeds per (task, method), >= 1: ``first_seed .. first_seed + seeds - 1``.
+      first_seed: the first seed, >= 0 (a job of a sweep split over processes or machines runs
+        its own seed range into a shared ``--out``; a run over all seeds then assembles).
       devices: devices the sample axis is sharded over (None: all that JAX sees).
-      backend: Brax backend for every task (None: each task's default).
+      backend: backend for every task (None: each task's default), one of
+        :data:`alpmbd.tasks.brax_tasks.BACKENDS`; ``mujoco`` is MuJoCo's C engine.
+      threads: threads of the ``mujoco`` backend's rollout pool (None: every usable core);
+        results do not depend on it. Ignored by the Brax backends.
       temperature: weighting temperature for every task (None: each task's own,
         :attr:`alpmbd.tasks.brax_tasks.BraxTaskSpec.temperature`).
       num_samples, T, horizon: overrides of the scale's budget (None: keep).
@@ -77,8 +82,10 @@ class Table1Config:
     tasks: tuple[str, ...] = brax_tasks.TABLE_TASKS
     methods: tuple[str, ...] = dataclasses.field(default_factory=methods_lib.method_names)
     seeds: int = 5
+    first_seed: int = 0
     devices: int | None = None
     backend: str | None = None
+    threads: int | None = None
     temperature: float | None = None
     num_samples: int | None = None
     T: int | None = None
@@ -104,10 +111,15 @@ class Table1Config:
         if len(set(self.tasks)) != len(self.tasks) or len(set(self.methods)) != len(self.methods):
             raise validation.InputError("tasks and methods must not repeat a name.")
         validation.check_int_at_least("seeds", self.seeds, 1)
+        validation.check_int_at_least("first seed", self.first_seed, 0)
         if self.devices is not None:
             validation.check_int_at_least("devices", self.devices, 1)
         if self.backend is not None:
             validation.check_choice("backend", self.backend, brax_tasks.BACKENDS)
+        if self.threads is not None:
+            from alpmbd.tasks import mujoco_rollout
+
+            mujoco_rollout.check_threads(self.threads)
         if self.temperature is not None:
             validation.check_positive("temperature", self.temperature)
         self.budget  # noqa: B018  (checks N, T, H)
@@ -120,6 +132,11 @@ class Table1Config:
         }
         for name, value in self.param_overrides().items():
             checks[name](name, value)
+
+    @property
+    def seed_range(self) -> range:
+        """The seeds of this sweep: ``first_seed .. first_seed + seeds - 1``."""
+        return range(self.first_seed, self.first_seed + self.seeds)
 
     @property
     def budget(self) -> Budget:

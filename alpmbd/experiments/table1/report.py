@@ -52,7 +52,7 @@ def assemble(config: Table1Config, cells: dict) -> dict:
     for task in config.tasks:
         row = {}
         for method in config.methods:
-            recs = [cells.get((task, method, s)) for s in range(config.seeds)]
+            recs = [cells.get((task, method, s)) for s in config.seed_range]
             recs = [r for r in recs if r is not None]
             row[method] = {
                 "score": mean_std(r["score"] for r in recs),
@@ -66,7 +66,7 @@ def assemble(config: Table1Config, cells: dict) -> dict:
             }
         zero_by_seed = {}  # the zero-action score depends on the seed only
         for m in config.methods:
-            for s in range(config.seeds):
+            for s in config.seed_range:
                 if (r := cells.get((task, m, s))) is not None:
                     zero_by_seed[s] = r["zero_action_score"]
         means = {m: row[m]["score"]["mean"] for m in config.methods if row[m]["score"]["mean"] is not None}

@@ -30,10 +30,12 @@ class Runner:
       optimize: False compiles with XLA's backend optimization level 0 on a CPU: less
         compile time, the same numbers, much slower rollouts (``docs/brax.md``); only for
         tiny budgets where compiling dominates (the tests).
+      threads: threads of the ``mujoco`` backend's rollout pool (None: every usable core).
     """
 
-    def __init__(self, mesh, fast_compile: bool = True, optimize: bool = True) -> None:
+    def __init__(self, mesh, fast_compile: bool = True, optimize: bool = True, threads: int | None = None) -> None:
         self.mesh = mesh
+        self.threads = threads
         self.fast_compile = fast_compile
         self.optimize = optimize
         self._tasks: dict = {}
@@ -66,7 +68,7 @@ class Runner:
         from alpmbd.tasks import brax_tasks
 
         if (name, backend) not in self._tasks:
-            self._tasks[(name, backend)] = brax_tasks.make_task(name, backend)
+            self._tasks[(name, backend)] = brax_tasks.make_task(name, backend, threads=self.threads)
         return self._tasks[(name, backend)]
 
     def _replicated(self, tree):
@@ -179,6 +181,7 @@ class Runner:
             "compiled_in_this_cell": compiled_here,
             "devices": self.num_devices,
             "platform": self.platform,
+            "threads": task.engine.threads if task.backend == "mujoco" else None,
             "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
         }
 

@@ -43,7 +43,7 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
     out = Path(out)
     start = time.perf_counter()
     if runner is None:
-        runner = Runner(brax_tasks.sample_mesh(config.devices), config.fast_compile)
+        runner = Runner(brax_tasks.sample_mesh(config.devices), config.fast_compile, threads=config.threads)
     budget = config.budget
     tasks = {name: runner.task(name, config.backend) for name in config.tasks}
     for task in tasks.values():  # every task's memory before any work
@@ -78,9 +78,9 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
         "config": str(out / "config.json"),
     }
     if config.render:
-        if plot_convergence(config, cells, 0, out / "convergence.png"):
+        if plot_convergence(config, cells, config.first_seed, out / "convergence.png"):
             files["convergence"] = str(out / "convergence.png")
-        files["renders"] = render_cells(config, runner, cells, 0, out)
+        files["renders"] = render_cells(config, runner, cells, config.first_seed, out)
     rows = assemble(config, cells)
     meta = {
         "devices": runner.num_devices,
@@ -100,6 +100,7 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
         "methods": list(config.methods),
         "labels": {"tasks": task_labels(config.tasks), "methods": method_labels(config.methods)},
         "seeds": config.seeds,
+        "seed_range": [config.first_seed, config.first_seed + config.seeds],
         "rows": rows,
         "paper": paper_record(),
         "files": files,
