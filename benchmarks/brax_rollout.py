@@ -18,9 +18,16 @@ the measured iteration and compile times (``methods x seeds`` cells per task, ev
 registered method costed as LP-MBD). The
 load average of the machine is recorded before and after (other processes slow it down).
 
+With ``--backends positional,generalized,mujoco`` it compares backends instead of device
+counts, in one run: one subprocess per backend (the Brax backends on the largest of
+``--devices`` host devices, ``mujoco`` on one device and ``--threads`` C threads), the same
+measurements per task, the ratio of ``mujoco``'s env steps per second to each Brax backend's
+per task, and over the whole sweep (every task with the same env steps per cell: the ratio of
+the summed seconds per env step).
+
     python benchmarks/brax_rollout.py [--devices 1,2] [--tasks ant,...] [--samples 128] [--T 12]
         [--horizon 50] [--repeats 3] [--seeds 5] [--backend NAME] [--rollout-only] [--no-fast-compile]
-        [--no-optimize]
+        [--no-optimize] [--backends positional,generalized,mujoco] [--threads K]
 """
 
 from __future__ import annotations
@@ -46,7 +53,9 @@ def worker(args: argparse.Namespace) -> dict:
     from alpmbd.tasks import brax_tasks
 
     mesh = brax_tasks.sample_mesh(args.worker)
-    runner = table1.Runner(mesh, fast_compile=not args.no_fast_compile, optimize=not args.no_optimize)
+    runner = table1.Runner(
+        mesh, fast_compile=not args.no_fast_compile, optimize=not args.no_optimize, threads=args.threads
+    )
     config = table1.Table1Config(
         tasks=tuple(args.tasks.split(",")),
         methods=("lp",),
@@ -76,6 +85,7 @@ def worker(args: argparse.Namespace) -> dict:
         results[name] = {
             "nu": task.nu,
             "backend": task.backend,
+            "threads": task.engine.threads if task.backend == "mujoco" else None,
             "rollout_batch_ms": batch,
             "env_steps_per_s": budget.num_samples * budget.horizon / (batch["median_ms"] / 1e3),
             "finite_fraction": finite,
@@ -116,6 +126,30 @@ def solve_stats(runner, config, task, state0, repeats: int) -> dict:
     }
 
 
+def compare_backends(args: argparse.Namespace, argv: list[str]) -> dict:
+    """One worker per backend of ``--backends``; per task and over the sweep, ``mujoco`` over each Brax backend."""
+    backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    brax_devices = max(int(k) for k in args.devices.split(","))
+    runs = {}
+    for b in backends:
+        k = 1 if b == "mujoco" else brax_devices
+        runs[b] = run_worker(k, [*argv, "--backend", b])
+    tasks = args.tasks.split(",")
+    per_task = {name: {b: runs[b]["tasks"][name] for b in backends} for name in tasks}
+    ratios, sweep = {}, {}
+    if "mujoco" in backends:
+        for b in (b for b in backends if b != "mujoco"):
+            rate = lambda name, backend: per_task[name][backend]["env_steps_per_s"]  # noqa: E731
+            ratios[f"mujoco_over_{b}"] = {name: rate(name, "mujoco") / rate(name, b) for name in tasks}
+            seconds = {x: sum(1 / rate(name, x) for name in tasks) for x in (b, "mujoco")}
+            sweep[f"mujoco_over_{b}"] = seconds[b] / seconds["mujoco"]
+            if not args.rollout_only:
+                it = lambda name, backend: per_task[name][backend]["iteration_ms"]  # noqa: E731
+                ratios[f"mujoco_over_{b}_iteration"] = {name: it(name, b) / it(name, "mujoco") for name in tasks}
+    devices = {b: runs[b]["devices"] for b in backends}
+    return {"per_task": per_task, "env_steps_ratio": ratios, "sweep_env_steps_ratio": sweep, "devices": devices}
+
+
 def run_worker(k: int, argv: list[str]) -> dict:
     from alpmbd.devices import host_device_flags
 
@@ -147,6 +181,12 @@ def main() -> None:
     parser.add_argument("--no-optimize", action="store_true", help="XLA optimization level 0 (as the tests' hopper)")
     parser.add_argument("--backend", default=None, help="Brax backend for every task [each task's default]")
     parser.add_argument("--rollout-only", action="store_true", help="skip the solves (steps/s and compile only)")
+    parser.add_argument(
+        "--backends",
+        default=None,
+        help="compare these backends (e.g. positional,generalized,mujoco) instead of devices",
+    )
+    parser.add_argument("--threads", type=int, default=None, help="threads of the mujoco backend [all usable cores]")
     parser.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
 
@@ -161,7 +201,18 @@ def main() -> None:
     argv = ["--tasks", args.tasks, "--samples", str(args.samples), "--T", str(args.T), "--horizon", str(args.horizon)]
     argv += ["--repeats", str(args.repeats)] + (["--no-fast-compile"] if args.no_fast_compile else [])
     argv += ["--no-optimize"] if args.no_optimize else []
-    argv += (["--backend", args.backend] if args.backend else []) + (["--rollout-only"] if args.rollout_only else [])
+    argv += ["--rollout-only"] if args.rollout_only else []
+    argv += ["--threads", str(args.threads)] if args.threads is not None else []
+    if args.backends:
+        load_before = os.getloadavg()
+        result = compare_backends(args, argv)
+        budget = {"N": args.samples, "T": args.T, "H": args.horizon, "method": "lp"}
+        machine = {"cpu_count": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": os.getloadavg()}
+        print(
+            json.dumps({"benchmark": "brax_rollout_backends", "budget": budget, **result, "machine": machine}, indent=2)
+        )
+        return
+    argv += ["--backend", args.backend] if args.backend else []
     load_before = os.getloadavg()
     counts = [int(k) for k in args.devices.split(",")]
     runs = {k: run_worker(k, argv) for k in counts}
