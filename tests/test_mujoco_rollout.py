@@ -216,3 +216,24 @@ def test_a_budget_beyond_memory_is_refused_before_running(runner, tmp_path):
     with pytest.raises(InputError, match="needs about .* GiB but only .* lower the number of samples"):
         table1.run(config, tmp_path / "big", progress=False, runner=runner)
     assert not (tmp_path / "big" / "cells").exists()
+
+
+def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path):
+    """``--records DIR``: compact records (no actions, no history) let a new ``--out`` skip the finished cells."""
+    config = _config("halfcheetah", "lp", (16, 3, 5), seeds=2, render=True)
+    records = tmp_path / "results"
+    first = table1.run(config, tmp_path / "a", progress=False, runner=runner, records=records)
+    assert first["cells_run"] == 2
+    full = json.loads(table1.cell_path(tmp_path / "a", "halfcheetah", "lp", 1).read_text())
+    compact = json.loads(table1.cell_path(records, "halfcheetah", "lp", 1).read_text())
+    assert "actions" not in compact and "history" not in compact
+    assert compact == {k: v for k, v in full.items() if k not in ("actions", "history")}
+    fresh = table1.run(config, tmp_path / "b", progress=False, runner=runner, records=records)
+    assert (fresh["cells_run"], fresh["cells_reused"]) == (0, 2)
+    per_seed = [
+        json.loads(table1.cell_path(tmp_path / "a", "halfcheetah", "lp", s).read_text())["score"] for s in (0, 1)
+    ]
+    assert fresh["rows"]["halfcheetah"]["methods"]["lp"]["per_seed"] == per_seed
+    assert not (tmp_path / "b" / "cells").exists()  # nothing was solved, no render of a compact record
+    other = _config("halfcheetah", "lp", (16, 4, 5), render=False)  # another budget: the record is not its cell
+    assert table1.run(other, tmp_path / "c", progress=False, runner=runner, records=records)["cells_run"] == 1

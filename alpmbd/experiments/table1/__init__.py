@@ -34,6 +34,7 @@ Importing this package does not import Brax (the CLI lists every subcommand at s
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from alpmbd import methods as methods_lib
 from alpmbd import validation
@@ -145,7 +146,8 @@ def _cmd(args: argparse.Namespace) -> int:
     )
     out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
-    payload = run(config, out, progress=not args.quiet)
+    records = None if args.records is None else Path(args.records)
+    payload = run(config, out, progress=not args.quiet, records=records)
     print(format_summary(payload))
     if payload.get("cells_rerun_stale_format"):
         print(f"stale:   {len(payload['cells_rerun_stale_format'])} cells of another result format run again")
@@ -206,5 +208,11 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--T", type=int, default=None, help="override T, noise levels (T-1 iterations), >= 2")
     p.add_argument("--horizon", type=int, default=None, help="override H, actions per sequence")
     p.add_argument("--no-render", action="store_true", help="skip the HTML renders and the convergence plot")
+    p.add_argument(
+        "--records",
+        default=None,
+        help="folder of compact cell records (key, scores, timings; small enough to commit, e.g. under results/): "
+        "written as cells finish, and cells found there are not run again [none]",
+    )
     common.add_run_args(p, "table1")
     p.set_defaults(func=_cmd)

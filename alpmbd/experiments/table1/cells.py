@@ -65,6 +65,27 @@ def read_cell(path: Path, key: dict) -> dict | None:
     return cell if all(k in cell for k in REQUIRED_FIELDS) else None
 
 
+COMPACT_DROPPED = ("actions", "history")
+"""The bulky fields a compact record (:func:`compact_record`) leaves out."""
+
+
+def compact_record(record: dict) -> dict:
+    """A finished cell without its action sequence and per-level history: key, scores, timings (to commit)."""
+    return {k: v for k, v in record.items() if k not in COMPACT_DROPPED}
+
+
+def read_compact(records: Path, key: dict) -> dict | None:
+    """The compact record of ``key`` under ``records`` (same layout as ``out``) if complete and current, else None."""
+    try:
+        cell = io.read_json(cell_path(records, key["task"], key["method"], key["seed"]))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(cell, dict) or cell.get("key") != key or not is_current(cell):
+        return None
+    required = [k for k in REQUIRED_FIELDS if k not in COMPACT_DROPPED]
+    return cell if all(k in cell for k in required) else None
+
+
 def write_cell(out: Path, record: dict) -> Path:
     """Write a finished cell record (atomically, strict JSON) where its key says; returns the path."""
     key = record["key"]
@@ -79,11 +100,16 @@ def is_current(record: dict) -> bool:
     return type(fmt) is int and fmt == RESULT_FORMAT
 
 
-def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list, list[str], list[str]]:
+def scan_cells(
+    config: Table1Config, tasks: dict, out: Path, records: Path | None = None
+) -> tuple[dict, list, list[str], list[str]]:
     """Read every cell of the selection: ``(done, todo, unreadable, stale)``.
 
     Args:
       tasks: ``{task name: BraxTask}`` of the selected tasks (for their backends).
+      records: a folder of compact records (:func:`compact_record`, e.g. committed under
+        ``results/``): a cell missing from ``out`` whose compact record there has the same
+        key and the current result format counts as done (without actions and history).
 
     Returns:
       ``done``: ``{(task, method, seed): record}`` of the reusable cells; ``todo``: the
@@ -97,7 +123,11 @@ def scan_cells(config: Table1Config, tasks: dict, out: Path) -> tuple[dict, list
         for method in config.methods:
             for seed in config.seed_range:
                 path = cell_path(out, task_name, method, seed)
-                record = read_cell(path, cell_key(config, tasks[task_name], method, seed))
+                key = cell_key(config, tasks[task_name], method, seed)
+                record = read_cell(path, key)
+                if record is None and records is not None and (compact := read_compact(records, key)) is not None:
+                    done[(task_name, method, seed)] = compact
+                    continue
                 if record is None:
                     todo.append((task_name, method, seed))
                     if path.exists():

@@ -27,6 +27,7 @@ def plot_convergence(config: Table1Config, cells: dict, seed: int, path: Path) -
     ``cells`` maps ``(task, method, seed)`` to cell records; one panel per task with data.
     """
     methods = method_order(config.methods)
+    cells = {k: r for k, r in cells.items() if "history" in r}  # compact records have none
     have = [t for t in task_order(config.tasks) if any((t, m, seed) in cells for m in methods)]
     if not have:
         return False
@@ -74,7 +75,7 @@ def render_cells(config: Table1Config, runner, cells: dict, seed: int, out: Path
         state0 = runner.reset_state(task, seed)
         for m in config.methods:
             rec = cells.get((task_name, m, seed))
-            if rec is None:
+            if rec is None or "actions" not in rec:  # a compact record has no actions to render
                 continue
             _, _, states = runner.rollout(task, state0, np.asarray(rec["actions"], np.float32))
             path = Path(out) / "render" / f"{task_name}-{m}.html"

@@ -23,7 +23,9 @@ from alpmbd.experiments.table1.report import assemble, format_markdown, method_l
 from alpmbd.experiments.table1.runner import Runner
 
 
-def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner | None = None) -> dict:
+def run(
+    config: Table1Config, out: Path, progress: bool = True, runner: Runner | None = None, records: Path | None = None
+) -> dict:
     """Run (or resume) the sweep into ``out`` and write the table; returns the ``table1.json`` payload.
 
     Args:
@@ -31,6 +33,10 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
       out: output folder (created); see :mod:`alpmbd.experiments.table1` for its layout.
       progress: show a progress bar (one step per cell).
       runner: compiled solvers to reuse (default: a new :class:`Runner` on ``config.devices``).
+      records: a folder of compact cell records (same layout as ``out/cells``' parent): each
+        finished cell's compact record (key, scores, timings; no actions or history) is
+        written there too, and a cell found there is not run again, so a sweep resumes on a
+        fresh machine from committed records (:func:`~alpmbd.experiments.table1.cells.scan_cells`).
 
     Raises:
       InputError: bad configuration, too few devices, a budget that does not fit in
@@ -53,7 +59,7 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
     check_same_sweep(out / "config.json", record)
     common.write_config(out, record)  # with "provenance", which check_same_sweep ignores
 
-    cells, todo, unreadable, stale = cells_lib.scan_cells(config, tasks, out)
+    cells, todo, unreadable, stale = cells_lib.scan_cells(config, tasks, out, records)
     total = len(config.tasks) * len(config.methods) * config.seeds
     with tqdm(total=total, initial=total - len(todo), desc="table1", unit="cell", disable=not progress) as bar:
         for path in unreadable:
@@ -67,6 +73,8 @@ def run(config: Table1Config, out: Path, progress: bool = True, runner: Runner |
             bar.set_description(f"table1 {task_name}/{m}/seed{s}")
             rec = runner.run_cell(config, task_name, m, s)
             cells_lib.write_cell(out, rec)
+            if records is not None:
+                cells_lib.write_cell(records, cells_lib.compact_record(rec))
             cells[(task_name, m, s)] = rec
             score = "non-finite" if rec["score"] is None else f"{rec['score']:.3f}"
             bar.set_postfix_str(f"score {score}, {rec['solve_s']:.1f} s")
