@@ -235,7 +235,6 @@ def test_cli_subcommand_reports_bad_input_as_input_error(monkeypatch):
     for argv, message in [
         (["table1", "--tasks", "hopper,humanoid", "--out", "unused"], "task must be one of"),
         (["table1", "--methods", "lp,ilqr", "--out", "unused"], "method must be one of"),
-        (["table1", "--backend", "bullet", "--out", "unused"], "backend must be one of"),
         (["table1", "--devices", "0", "--out", "unused"], "--devices must be an integer >= 1, got 0."),
     ]:
         args = parser.parse_args(argv)

@@ -75,7 +75,6 @@ def test_schedule_plot(tmp_path, capsys):
         (["table2", "--policy", "no/such/policy", "--out", "unused"], "does not exist"),
         (["table2", "--seeds", "0", "--out", "unused"], "seeds must be an integer >= 1, got 0."),
         (["table1", "--tasks", "hopper,humanoid", "--out", "unused"], "task must be one of ant, halfcheetah"),
-        (["table1", "--scale", "huge", "--out", "unused"], "scale must be one of quick, paper"),
         (["table1", "--samples", "0", "--out", "unused"], "samples (N) must be an integer >= 1, got 0."),
         (["generalize", "--track", "moon", "--out", "unused"], "track must be one of"),
     ],

@@ -6,7 +6,8 @@ import pytest
 
 from alpmbd import cli, methods
 from alpmbd.adaptive.spaces import space_kinds
-from alpmbd.tasks import vehicle
+from alpmbd.experiments.table1 import config as table1_config
+from alpmbd.tasks import brax_tasks, vehicle
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
@@ -25,6 +26,8 @@ CHOICES = {
     ("evaluate", "--observation"): vehicle.OBSERVATIONS,
     ("evaluate", "--method"): methods.method_names(),
     ("train", "--scheduler"): space_kinds(),
+    ("table1", "--scale"): table1_config.SCALES,
+    ("table1", "--backend"): brax_tasks.BACKENDS,
 }
 """Options that must take one of a set (others keep the project's one-sentence error for a bad value)."""
 

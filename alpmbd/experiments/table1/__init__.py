@@ -171,7 +171,7 @@ def add_subcommand(subparsers) -> None:
         description="Run the paper's Table I: open-loop trajectory optimization of each method on each Brax task "
         "and seed; writes every cell as it finishes (rerun to resume), the table, figures and config.json to --out.",
     )
-    p.add_argument("--scale", default="quick", help=f"{scales} [quick]")
+    p.add_argument("--scale", default="quick", choices=SCALES, help=f"{scales} [quick]")
     p.add_argument("--tasks", default=None, help=f"comma-separated: {','.join(brax_tasks.TASKS)} [all]")
     p.add_argument("--methods", default=None, help=f"comma-separated: {','.join(methods_lib.method_names())} [all]")
     p.add_argument(
@@ -189,8 +189,8 @@ def add_subcommand(subparsers) -> None:
     p.add_argument(
         "--backend",
         default=None,
-        help=f"backend for every task: {', '.join(brax_tasks.BACKENDS)} (mujoco: MuJoCo's C engine on "
-        "CPU threads, one JAX device) [each task's default]",
+        choices=brax_tasks.BACKENDS,
+        help="backend for every task (mujoco: MuJoCo's C engine on CPU threads, one JAX device) [each task's default]",
     )
     p.add_argument(
         "--threads",
