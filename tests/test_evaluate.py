@@ -160,7 +160,7 @@ def test_cli_temperature_reaches_the_sampler(track_files, pair, tmp_path):
     )
     assert json.loads((out / "config.json").read_text())["temperature"] == 5.0
     hot = [r["reward"] for r in json.loads((out / "episodes.json").read_text())["episodes"]]
-    cold = [r["reward"] for r in pair[2]["episodes"]]  # the same episodes at the default 0.1
+    cold = [r["reward"] for r in pair[2]["episodes"]]  # the same episodes at the default temperature
     assert len(hot) == len(cold) and all(h != c for h, c in zip(hot, cold, strict=True))
 
 
@@ -308,7 +308,14 @@ def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track
     for name, payload in (
         (
             "config.json",
-            {"tracks": track_files, "seeds": 1, "seed": 0, "num_samples": 8, "horizon": 8, "temperature": 0.1},
+            {
+                "tracks": track_files,
+                "seeds": 1,
+                "seed": 0,
+                "num_samples": 8,
+                "horizon": 8,
+                "temperature": vehicle.TEMPERATURE,
+            },
         ),
         ("episodes.json", {"method": "ALP-MBD", "episodes": _fake_evaluate([])([ROAD], None)["episodes"]}),
         (

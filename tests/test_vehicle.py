@@ -204,5 +204,5 @@ def test_vehicle_subcommand_options_and_the_method_registry():
         method = vehicle_tracking.VehicleRunConfig(method=name, sigma_max=1.2, sigma=0.4).make_method()
         spec = methods.get_spec(name)
         own = spec.pick_params({"sigma_max": 1.2, "sigma": 0.4})
-        assert method == spec.build(own, num_samples=100, temperature=0.1)
+        assert method == spec.build(own, num_samples=100, temperature=vehicle.TEMPERATURE)
     assert float(vehicle_tracking.VehicleRunConfig(method="lp", sigma_max=1.2).make_method().schedule.sigma_max) == 1.2

@@ -117,7 +117,11 @@ policy_observation = observation_kind
 
 
 def fixed_scheduler(
-    method: str, T: int = DEFAULT_T, params: dict | None = None, num_samples: int = 100, temperature: float = 0.1
+    method: str,
+    T: int = DEFAULT_T,
+    params: dict | None = None,
+    num_samples: int = 100,
+    temperature: float = vehicle.TEMPERATURE,
 ) -> FixedScheduler:
     """A registered method with its parameters (defaults where missing) and sampler sizes; checks them all."""
     spec = methods.get_spec(method)
@@ -127,7 +131,7 @@ def fixed_scheduler(
 
 
 def policy_scheduler(
-    path: str | Path, num_samples: int = 100, temperature: float = 0.1, observation: str | None = None
+    path: str | Path, num_samples: int = 100, temperature: float = vehicle.TEMPERATURE, observation: str | None = None
 ) -> PolicyScheduler:
     """Load the policy folder ``path``; ``observation`` (None: the policy's own) must equal the policy's.
 

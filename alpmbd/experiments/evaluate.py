@@ -168,7 +168,7 @@ class EvaluateConfig:
     observation: str | None = None
     num_samples: int = 100
     horizon: int = 50
-    temperature: float = 0.1
+    temperature: float = vehicle.TEMPERATURE
     batch: int = DEFAULT_BATCH
     latency_calls: int = MIN_LATENCY_CALLS
 
@@ -275,8 +275,9 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--temperature",
         type=float,
-        default=0.1,
-        help="softmax weighting temperature lambda > 0 of every method and policy [0.1, the vehicle task's]",
+        default=vehicle.TEMPERATURE,
+        help=f"softmax weighting temperature lambda > 0 of every method and policy [{vehicle.TEMPERATURE}, the "
+        "vehicle task's]",
     )
     p.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"episodes per compiled batch [{DEFAULT_BATCH}]")
 

@@ -118,7 +118,7 @@ class SweepConfig:
     quick: bool = False
     num_samples: int = 100
     horizon: int = 50
-    temperature: float = 0.1
+    temperature: float = vehicle.TEMPERATURE
     batch: int = evaluate.DEFAULT_BATCH
     latency_calls: int = evaluate.MIN_LATENCY_CALLS
     retime: bool = False

@@ -68,7 +68,7 @@ class Table2Config:
     beta1: float = 1e-2
     num_samples: int = 100
     horizon: int = 50
-    temperature: float = 0.1
+    temperature: float = vehicle.TEMPERATURE
     deterministic: bool = True
     seed: int = 0
 

@@ -88,7 +88,7 @@ class TrainConfig:
     start_speed_min: float = 0.2
     num_samples: int = 100
     horizon: int = 50
-    temperature: float = 0.1
+    temperature: float = vehicle.TEMPERATURE
     hidden: tuple[int, ...] = (64, 64)
     checkpoint_every: int = 5
     ppo: ppo.PPOConfig = ppo.PPOConfig()
@@ -505,7 +505,10 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--steps", type=int, default=None, help=steps_help)
     p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")
     p.add_argument(
-        "--temperature", type=float, default=None, help="the sampler's softmax weighting temperature > 0 [0.1]"
+        "--temperature",
+        type=float,
+        default=None,
+        help=f"the sampler's softmax weighting temperature > 0 [{vehicle.TEMPERATURE}]",
     )
     p.add_argument("--envs", type=int, default=None, help="parallel environments >= 1 [8]")
     p.add_argument("--rollout", type=int, default=None, help="steps per environment per iteration >= 1 [64]")

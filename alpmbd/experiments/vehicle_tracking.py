@@ -56,7 +56,7 @@ class VehicleRunConfig:
     seeds: int = 5
     num_samples: int = 100
     horizon: int = 50
-    temperature: float = 0.1
+    temperature: float = vehicle.TEMPERATURE
     seed: int = 0
 
     def __post_init__(self) -> None:

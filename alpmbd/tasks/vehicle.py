@@ -141,6 +141,15 @@ class VehicleState(NamedTuple):
     max_steps: Array
 
 
+TEMPERATURE = 0.03
+"""The vehicle task's weighting temperature ``lambda``, the same for every softmax method
+(VP-MBD, LP-MBD, MPPI and the solves of ALP/AVP; CEM's elite mean does not use one).
+
+Chosen on the 20 validation tracks (never the test set): LP-MBD (``sigma_max`` 0.3, ``T`` 17)
+and VP-MBD (``T`` 17) at lambda in {0.01, 0.03, 0.1, 0.3, 1} scored best at 0.03
+(``evals/val``, ``docs/adaptive.md``). Earlier results (Table II before this choice, the
+first held-out sweep) used the sampler's generic default 0.1 and say so in their configs."""
+
 OBSERVATIONS = ("paper", "preview")
 """What the scheduler can see (:meth:`VehicleTask.observation`): the paper's 5 inputs, or a
 preview of the road ahead."""
