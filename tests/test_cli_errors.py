@@ -179,12 +179,16 @@ def test_a_corrupt_policy_is_one_sentence_and_nothing_is_written(command, corrup
         folder = _policy_copy(tmp_path)
         _edit_meta(folder, observation="lidar")
         message = "names the observation 'lidar'; it must be one of paper, preview."
-    elif corruption == "observation-length":  # networks for the paper's 5 inputs, told to read the preview
+    elif corruption == "observation-length":  # networks for the preview's 13 inputs, told to read the paper's 5
         folder = _policy_copy(tmp_path)
-        _edit_meta(folder, observation="preview")
-        message = "reads 5 observation components, but the 'preview' observation of track"
-    else:  # a malformed training record, then a bad observation in it
+        assert json.loads((folder / "policy.json").read_text())["observation"] == "preview"
+        _edit_meta(folder, observation="paper")
+        message = "reads 13 observation components, but the 'paper' observation of track"
+    else:  # a malformed training record, then a bad observation in it (a file without the top-level field)
         folder = _policy_copy(tmp_path)
+        meta = json.loads((folder / "policy.json").read_text())
+        meta.pop("observation")
+        (folder / "policy.json").write_text(json.dumps(meta))
         _edit_meta(folder, train_config={"observation": 7})
         message = "names the observation '7'"
     out = tmp_path / "out"

@@ -8,9 +8,12 @@ import jax
 import numpy as np
 import pytest
 
+from alpmbd.adaptive.controller import choose_schedule
 from alpmbd.adaptive.policy_io import load_policy
 from alpmbd.experiments import generalization, table2
 from alpmbd.experiments import train_scheduler as ts
+from alpmbd.policies import shipped_policy
+from alpmbd.tasks import vehicle
 
 PAPER_BLOCK = """## The paper's Table II (as printed; its own reward weights and track, PyTorch on an RTX 4090)
 
@@ -75,15 +78,28 @@ def test_table2_markdown_renders_our_numbers_then_the_paper_block_verbatim():
 def test_shipped_policy_is_an_alp_policy_made_by_the_committed_config():
     policy, params, meta = load_policy(table2.SHIPPED_POLICY, expect_kind="alp")
     config = ts.TrainConfig.from_dict(meta["train_config"])
-    assert config.scheduler == "alp" and config.track == "s"
+    # trained on the bank of generated tracks, with the preview, at the vehicle task's temperature
+    assert config.scheduler == "alp" and config.track == "random" and config.observation == "preview"
+    assert meta["observation"] == "preview" and config.temperature == vehicle.TEMPERATURE
+    assert meta["code_revision"]["dirty"] is False and len(meta["code_revision"]["commit"]) == 40
+    assert {"jax", "flax", "optax", "numpy"} <= set(meta["library_versions"])
     assert meta["iteration"] == config.ppo.iterations
-    assert (table2.SHIPPED_POLICY / "curve.csv").is_file()
+    assert json.loads((table2.SHIPPED_POLICY / "config.json").read_text()) == meta["train_config"]
     rows = ts.read_curve(table2.SHIPPED_POLICY / "curve.csv")
     assert len(rows) == config.ppo.iterations
+    assert all(float(r["num_clipped"]) == 0 for r in rows)  # the squashed sigma_max is never clipped
     # training moved the policy away from its initial one (uniform T, sigma_max 1.8)
     init = policy.init(jax.random.PRNGKey(config.ppo.seed))
-    obs = np.asarray([0.0, 0.0, 0.0, 20.0, 0.0], np.float32)
+    task = vehicle.make_task("s", observation="preview")
+    obs = task.observation(task.reset())
     assert not np.allclose(policy.dist(params, obs).logits, policy.dist(init, obs).logits, atol=0.05)
+    _, schedule, _, _ = choose_schedule(policy, params, obs, jax.random.key(0), deterministic=True)
+    assert float(schedule.sigma_max) < 1.0  # far below the initial 1.8: the small noise the sweep found best
+
+
+def test_the_s_trained_policy_stays_shipped_beside_it():
+    policy, _, meta = load_policy(shipped_policy("alp-s"), expect_kind="alp")
+    assert ts.TrainConfig.from_dict(meta["train_config"]).track == "s" and policy.space.sigma_param == "clip"
 
 
 def test_table2_and_generalization_write_their_files(tmp_path):

@@ -13,7 +13,7 @@ from alpmbd import validation
 POLICY_ROOT = Path(__file__).resolve().parent
 """The folder holding the shipped policies."""
 
-DEFAULT_POLICY = "alp-s"
+DEFAULT_POLICY = "alp-tracks"
 """The policy ``alpmbd table2``, ``generalize`` and ``demo`` load when none is given."""
 
 
