@@ -109,6 +109,10 @@ def test_table2_and_generalization_write_their_files(tmp_path):
         assert r["episode_reward"]["mean"] is not None and r["collisions"] == 0 and r["reached_goal"] == 1
         assert r["runtime_ms"] > 0
     alp = payload["rows"][2]
+    for fixed in payload["rows"][:2]:  # one seed: the difference is that seed's, its interval a point
+        d = payload["adaptive_minus_fixed"][fixed["method"]]
+        assert d["n"] == 1 and d["mean"] == d["low"] == d["high"]
+        assert d["mean"] == pytest.approx(alp["episode_reward"]["mean"] - fixed["episode_reward"]["mean"])
     assert alp["T"]["std"] > 0, "the scheduler should change T along the track"
     assert alp["compiles"] == 1
     md = (tmp_path / "t2" / "table2.md").read_text()

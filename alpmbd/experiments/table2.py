@@ -213,6 +213,14 @@ def to_markdown(payload: dict) -> str:
         "Reward: the task's episode reward (no compute penalty), mean ± std over seeds. T and sigma_max of the",
         "adaptive row: mean ± std over all control steps of all seeds. Runtime: median per control step after",
         "compile on this machine (the adaptive row includes the policy forward pass).",
+    ]
+    for other, d in payload.get("adaptive_minus_fixed", {}).items():
+        if d["mean"] is not None:
+            lines.append(
+                f"{rows[-1]['method']} minus {other}, seed by seed: {d['mean']:.2f} "
+                f"(95% CI over {d['n']} seeds [{d['low']:.2f}, {d['high']:.2f}])."
+            )
+    lines += [
         "",
         "## The paper's Table II (as printed; its own reward weights and track, PyTorch on an RTX 4090)",
         "",
@@ -222,6 +230,18 @@ def to_markdown(payload: dict) -> str:
     for r in PAPER_TABLE2:
         lines.append(f"| {r['method']} | {r['T']} | {r['sigma_max']} | {r['reward']} | {r['runtime_ms']} |")
     return "\n".join(lines) + "\n"
+
+
+def _paired_difference(adaptive_row: dict, fixed_row: dict) -> dict:
+    """The adaptive row's episode reward minus the fixed row's, seed by seed: ``{"mean", "low", "high", "n"}``
+    (95% normal interval over seeds; seeds where either is not finite are left out)."""
+    pairs = zip(adaptive_row["per_seed"], fixed_row["per_seed"], strict=True)
+    diffs = [
+        a["episode_reward"] - f["episode_reward"]
+        for a, f in pairs
+        if None not in (a["episode_reward"], f["episode_reward"])
+    ]
+    return common.confidence_interval(diffs)
 
 
 def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
@@ -240,6 +260,9 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
         "adaptive_beats_fixed": {
             other: (rewards[adaptive] is not None and rewards[other] is not None and rewards[adaptive] > rewards[other])
             for other in ("VP-MBD", "LP-MBD")
+        },
+        "adaptive_minus_fixed": {
+            other: _paired_difference(alp_row, row) for row in rows[:2] for other in [row["method"]]
         },
         "paper": PAPER_TABLE2,
     }
