@@ -261,9 +261,7 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
             other: (rewards[adaptive] is not None and rewards[other] is not None and rewards[adaptive] > rewards[other])
             for other in ("VP-MBD", "LP-MBD")
         },
-        "adaptive_minus_fixed": {
-            other: _paired_difference(alp_row, row) for row in rows[:2] for other in [row["method"]]
-        },
+        "adaptive_minus_fixed": {row["method"]: _paired_difference(alp_row, row) for row in rows[:2]},
         "paper": PAPER_TABLE2,
     }
     io.write_json(out / "table2.json", payload)

@@ -8,8 +8,6 @@ a registered track (``s``, ``oval``, ``eight``), a generated one (``gen-<seed>``
 
 from __future__ import annotations
 
-import re
-
 from alpmbd import validation
 from alpmbd.tasks import track_gen, track_io
 from alpmbd.tasks import tracks as tracks_lib
@@ -33,7 +31,7 @@ def parse_tracks(spec: str) -> tuple[str, ...]:
     parts = tuple(p.strip() for p in str(spec).split(","))
     allowed = (*TRACK_GROUPS, *tracks_lib.TRACKS)
     for part in parts:
-        if part not in allowed and not part.lower().endswith(".json") and not re.fullmatch(r"gen-\d+", part):
+        if part not in allowed and not part.lower().endswith(".json") and track_io.generated_seed(part) is None:
             raise validation.InputError(
                 f"tracks must be {', '.join(allowed)}, gen-<seed> or a path ending in .json (comma-separated); "
                 f"got {part!r}."

@@ -142,6 +142,11 @@ def load_track(path: str | Path) -> tracks.Track:
     return track_from_json(payload, where)
 
 
+def generated_seed(text: str) -> int | None:
+    """The seed of a generated track's name ``gen-<seed>`` (digits only), else None."""
+    return int(text[4:]) if text.startswith("gen-") and text[4:].isdigit() else None
+
+
 def resolve_track(spec: str | Path) -> tracks.Track:
     """A track by name: registered (``s``, ``oval``, ``eight``), generated (``gen-<seed>``,
     :func:`alpmbd.tasks.track_gen.track_from_seed`), or a track file whose path ends in ``.json``."""
@@ -150,8 +155,8 @@ def resolve_track(spec: str | Path) -> tracks.Track:
         return tracks.TRACKS[text]
     if text.lower().endswith(".json"):
         return load_track(text)
-    if text.startswith("gen-") and text[4:].isdigit():
-        return track_gen.track_from_seed(int(text[4:]))
+    if (seed := generated_seed(text)) is not None:
+        return track_gen.track_from_seed(seed)
     raise validation.InputError(
         f"track must be one of {', '.join(tracks.TRACKS)}, gen-<seed> or a path ending in .json; got {text!r}."
     )

@@ -54,15 +54,16 @@ def cell_key(config: Table1Config, task, method: str, seed: int) -> dict:
     }
 
 
-def read_cell(path: Path, key: dict) -> dict | None:
-    """The cell at ``path`` if it is complete and belongs to ``key``; None if missing, corrupt or stale."""
+def read_cell(path: Path, key: dict, required: tuple[str, ...] = REQUIRED_FIELDS) -> dict | None:
+    """The cell at ``path`` if it has every ``required`` field and belongs to ``key``; None if missing,
+    corrupt or stale."""
     try:
         cell = io.read_json(path)
     except (OSError, ValueError):
         return None
     if not isinstance(cell, dict) or cell.get("key") != key:
         return None
-    return cell if all(k in cell for k in REQUIRED_FIELDS) else None
+    return cell if all(k in cell for k in required) else None
 
 
 COMPACT_DROPPED = ("actions", "history")
@@ -76,14 +77,9 @@ def compact_record(record: dict) -> dict:
 
 def read_compact(records: Path, key: dict) -> dict | None:
     """The compact record of ``key`` under ``records`` (same layout as ``out``) if complete and current, else None."""
-    try:
-        cell = io.read_json(cell_path(records, key["task"], key["method"], key["seed"]))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(cell, dict) or cell.get("key") != key or not is_current(cell):
-        return None
-    required = [k for k in REQUIRED_FIELDS if k not in COMPACT_DROPPED]
-    return cell if all(k in cell for k in required) else None
+    required = tuple(k for k in REQUIRED_FIELDS if k not in COMPACT_DROPPED)
+    cell = read_cell(cell_path(records, key["task"], key["method"], key["seed"]), key, required)
+    return cell if cell is not None and is_current(cell) else None
 
 
 def write_cell(out: Path, record: dict) -> Path:
