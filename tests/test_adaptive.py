@@ -342,6 +342,7 @@ def test_train_run_is_the_training_command_and_its_options(tmp_path):
         "observation": None,
         "steps": None,
         "w_T": None,
+        "sigma_init": None,
         "temperature": None,
         "envs": None,
         "rollout": None,

@@ -191,6 +191,27 @@ def test_a_training_run_records_its_observation_code_revision_and_library_versio
     assert [s["from_iteration"] for s in segments] == [0, 1]
 
 
+def test_sigma_init_centres_the_first_policy_and_is_saved_with_it(tmp_path, capsys):
+    from alpmbd import cli
+    from alpmbd.adaptive import policy_io, squash
+
+    config = _tiny_run_config(sigma_init=0.3)
+    env, policy = config.build()
+    assert policy.space.sigma_init == 0.3
+    # the actor's mean head starts at ~0 (small kernel), so the first z sits at squash.inverse(0.3)
+    z0 = policy.space.init_mean()[0]
+    assert float(squash.forward(jnp.float32(z0), 0.05, 3.0)) == pytest.approx(0.3, rel=1e-5)
+    assert policy.space.init_mean() != ts.TrainConfig().space().init_mean()
+    ts.train(config, tmp_path / "r", progress=False, stop_after=1)
+    saved, _, meta = policy_io.load_policy(tmp_path / "r")
+    assert saved.space.sigma_init == 0.3 and meta["train_config"]["sigma_init"] == 0.3
+    assert ts.TrainConfig.from_dict({k: v for k, v in config.to_dict().items() if k != "sigma_init"}).sigma_init == 1.8
+    assert cli.main(["train", "--sigma-init", "3.5", "--quiet", "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "sigma_init must lie strictly inside (sigma_low, sigma_high) = (0.05, 3)" in err and "got 3.5" in err
+    assert not (tmp_path / "bad").exists()
+
+
 def test_train_resume_refuses_a_flag_that_conflicts_with_the_runs_config(tmp_path, capsys):
     from alpmbd import cli
 
@@ -203,6 +224,7 @@ def test_train_resume_refuses_a_flag_that_conflicts_with_the_runs_config(tmp_pat
         (["--track", "s"], "--track s conflicts"),
         (["--w-T", "0.5"], "--w-T 0.5 conflicts"),
         (["--temperature", "0.3"], "--temperature 0.3 conflicts with the run in"),
+        (["--sigma-init", "0.3"], "--sigma-init 0.3 conflicts with the run in"),
         (["--out", str(tmp_path / "elsewhere")], "conflicts with --resume"),
     ):
         assert cli.main(["train", "--resume", str(tmp_path / "r"), *flags, "--quiet"]) == 2

@@ -57,6 +57,9 @@ class TrainConfig:
       train_tracks: size of the bank of generated tracks (with ``track = random``), >= 1.
       sigma_param: ALP's ``sigma_max`` parameterization, ``squash`` (a bijection onto its range,
         no clipping) or ``clip`` (the clipped Gaussian of runs made before it existed).
+      sigma_init: ALP's initial ``sigma_max`` (the centre of the policy's first distribution
+        over it), strictly inside the space's range ``(0.05, 3.0)`` with ``squash``; the
+        default 1.8 is the paper's fixed LP-MBD value. Ignored by ``avp``.
       observation: what the scheduler sees, ``paper`` (the paper's 5 inputs) or ``preview``
         (:meth:`alpmbd.tasks.vehicle.VehicleTask.observation`).
       w_T: compute-penalty weight of ``r - w_T T / T_max``, >= 0.
@@ -79,6 +82,7 @@ class TrainConfig:
     train_tracks: int = 2048
     observation: str = "paper"
     sigma_param: str = "squash"
+    sigma_init: float = 1.8
     w_T: float = 0.02
     T_min: int = 2
     T_max: int = 30
@@ -110,7 +114,7 @@ class TrainConfig:
 
     def space(self) -> Space:
         """The action space this run learns over."""
-        extra = {"sigma_param": self.sigma_param} if self.scheduler == "alp" else {}
+        extra = {"sigma_param": self.sigma_param, "sigma_init": self.sigma_init} if self.scheduler == "alp" else {}
         return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max, **extra)
 
     def start_distribution(self) -> vehicle.StartDistribution:
@@ -431,6 +435,7 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         ("--observation", "observation", config.observation),
         ("--train-tracks", "train_tracks", config.train_tracks),
         ("--w-T", "w_T", config.w_T),
+        ("--sigma-init", "sigma_init", config.sigma_init),
         ("--temperature", "temperature", config.temperature),
         ("--envs", "envs", config.ppo.num_envs),
         ("--rollout", "rollout", config.ppo.num_steps),
@@ -473,6 +478,7 @@ def _cmd(args: argparse.Namespace) -> int:
             observation=args.observation or base.observation,
             train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
             w_T=base.w_T if args.w_T is None else args.w_T,
+            sigma_init=base.sigma_init if args.sigma_init is None else args.sigma_init,
             temperature=base.temperature if args.temperature is None else args.temperature,
             ppo=dataclasses.replace(base.ppo, **ppo_fields),
         )
@@ -504,6 +510,13 @@ def add_subcommand(subparsers) -> None:
     steps_help = "total environment steps (sets the iterations; with --resume, raises them)"
     p.add_argument("--steps", type=int, default=None, help=steps_help)
     p.add_argument("--w-T", dest="w_T", type=float, default=None, help="compute-penalty weight >= 0 [0.02]")
+    p.add_argument(
+        "--sigma-init",
+        dest="sigma_init",
+        type=float,
+        default=None,
+        help="ALP's initial sigma_max, inside (0.05, 3.0) [1.8, the paper's fixed LP-MBD value]",
+    )
     p.add_argument(
         "--temperature",
         type=float,
