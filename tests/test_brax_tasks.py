@@ -42,9 +42,11 @@ def runner(runners):
 
 def _config(task: str, methods=("lp",), seeds: int = 1, render: bool = False) -> table1.Table1Config:
     N, T, H = BUDGETS[task]
+    # renders as Brax's HTML: these tests need no OpenGL (the GIFs: tests/test_mujoco_render.py)
     return table1.Table1Config(
-        tasks=(task,), methods=methods, seeds=seeds, num_samples=N, T=T, horizon=H, render=render, devices=1
-    )
+        tasks=(task,), methods=methods, seeds=seeds, num_samples=N, T=T, horizon=H, render=render, devices=1,
+        render_format="html",
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize("task", ["hopper", "reacher"])
@@ -59,6 +61,34 @@ def test_every_method_clearly_beats_the_zero_sequence(runners, task, method):
     rescored = runner.score(runner.task(task), state0, np.asarray(cell["actions"], np.float32))
     assert rescored == pytest.approx(cell["score"], abs=1e-5)
     assert len(cell["history"]["best_sample_reward"]) == BUDGETS[task][1] - 1
+
+
+DEFAULT_BACKEND_SOLVES = {
+    "ant": ("cem", (32, 4, 8), 0.1),
+    "halfcheetah": ("lp", (32, 4, 8), 0.2),
+    "walker2d": ("lp", (32, 4, 8), 0.1),
+    "pusher": ("cem", (64, 6, 50), 0.02),
+}
+"""The other four tasks on their default Brax backend: (method, (N, T, H), least clear improvement)."""
+
+
+@pytest.mark.parametrize("task", sorted(DEFAULT_BACKEND_SOLVES))
+def test_the_other_tasks_are_built_reset_stepped_and_solved_on_their_default_backend(runner, task):
+    method, (N, T, H), margin = DEFAULT_BACKEND_SOLVES[task]
+    built = runner.task(task)
+    spec = brax_tasks.TASK_SPECS[task]
+    assert built.backend == spec.backend == ("generalized" if task == "pusher" else "positional")
+    state0 = runner.reset_state(built, 0)
+    U = jax.random.uniform(jax.random.key(0), (H, built.nu), minval=-1, maxval=1)
+    _, finite, states = runner.rollout(built, state0, U)
+    assert bool(finite)
+    q = np.asarray(states.q)  # the joint positions after each action, (H, nq): the actions moved the system
+    assert q.shape[0] == H and np.all(np.isfinite(q)) and np.max(np.abs(q[-1] - q[0])) > 1e-3
+    config = table1.Table1Config(
+        tasks=(task,), methods=(method,), seeds=1, num_samples=N, T=T, horizon=H, render=False, devices=1
+    )
+    cell = runner.run_cell(config, task, method, 0)
+    assert cell["score"] > cell["zero_action_score"] + margin, (cell["score"], cell["zero_action_score"])
 
 
 @pytest.mark.parametrize("name, z0", [("hopper", 1.0), ("walker2d", 1.1)])
