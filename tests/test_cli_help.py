@@ -28,6 +28,7 @@ CHOICES = {
     ("train", "--scheduler"): space_kinds(),
     ("table1", "--scale"): table1_config.SCALES,
     ("table1", "--backend"): brax_tasks.BACKENDS,
+    ("table1", "--render"): table1_config.RENDER_FORMATS,
 }
 """Options that must take one of a set (others keep the project's one-sentence error for a bad value)."""
 

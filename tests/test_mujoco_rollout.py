@@ -153,7 +153,7 @@ def test_generalized_backend_builds_resets_and_steps_with_brax_reward():
 
 
 def test_sweep_on_mujoco_writes_cells_that_resume_and_a_render(runner, tmp_path):
-    config = _config("halfcheetah", "lp", (16, 3, 5), seeds=2, render=True)
+    config = _config("halfcheetah", "lp", (16, 3, 5), seeds=2, render=True, render_format="html")
     first = table1.run(config, tmp_path, progress=False, runner=runner)
     assert first["cells_run"] == 2
     path = table1.cell_path(tmp_path, "halfcheetah", "lp", 1)
@@ -220,7 +220,7 @@ def test_a_budget_beyond_memory_is_refused_before_running(runner, tmp_path):
 
 def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path):
     """``--records DIR``: compact records (no actions, no history) let a new ``--out`` skip the finished cells."""
-    config = _config("halfcheetah", "lp", (16, 3, 5), seeds=2, render=True)
+    config = _config("halfcheetah", "lp", (16, 3, 5), seeds=2, render=True, render_format="html")
     records = tmp_path / "results"
     first = table1.run(config, tmp_path / "a", progress=False, runner=runner, records=records)
     assert first["cells_run"] == 2

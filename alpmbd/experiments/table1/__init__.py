@@ -10,7 +10,10 @@ run again. The table is then assembled from the cell files:
 * ``table1.md`` / ``table1.json``: mean +- std (over seeds) of the per-step reward of the
   final action sequence, best method per row in bold, solve and compile seconds per cell,
   and the paper's own Table I in a separate block;
-* ``render/<task>-<method>.html``: Brax's HTML viewer of the final trajectory (first seed);
+* ``render/<task>-<method>.gif``: the final trajectory (first seed) drawn by MuJoCo's offscreen
+  renderer (EGL or OSMesa; views offline), and/or ``.html``, Brax's viewer (loads its script
+  from a CDN): ``--render gif|html|both``; without an OpenGL backend the GIFs are skipped
+  with one sentence (the sweep goes on);
 * ``convergence.png``: best and mean sample reward per level, every method, first seed;
 * ``config.json``: the budget, methods' parameters, tasks' backends and temperatures.
 
@@ -46,6 +49,7 @@ from alpmbd.experiments.table1.config import (
     PAPER,
     PARAM_OVERRIDES,
     QUICK,
+    RENDER_FORMATS,
     SCALES,
     Budget,
     Table1Config,
@@ -69,6 +73,7 @@ __all__ = [
     "PAPER_TABLE",
     "PARAM_OVERRIDES",
     "QUICK",
+    "RENDER_FORMATS",
     "RESULT_FORMAT",
     "SCALES",
     "Budget",
@@ -143,6 +148,7 @@ def _cmd(args: argparse.Namespace) -> int:
         T=args.T,
         horizon=args.horizon,
         render=not args.no_render,
+        render_format=args.render,
     )
     out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
@@ -153,7 +159,14 @@ def _cmd(args: argparse.Namespace) -> int:
         print(f"stale:   {len(payload['cells_rerun_stale_format'])} cells of another result format run again")
     print(f"table:   {out / 'table1.md'}\nresults: {out / 'table1.json'}\ncells:   {out / 'cells'}")
     if "convergence" in payload["files"]:
-        print(f"figure:  {payload['files']['convergence']}\nrenders: {out / 'render'}")
+        print(f"figure:  {payload['files']['convergence']}")
+    render = payload.get("render")
+    if render is not None:
+        if payload["files"].get("renders"):
+            gl = f", OpenGL: {render['gl_backend']}" if render["gl_backend"] else ""
+            print(f"renders: {out / 'render'} ({render['format']}{gl})")
+        for note in render["notes"]:
+            print(note)
     return 0
 
 
@@ -207,7 +220,14 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--samples", type=int, default=None, help="override N, samples per level")
     p.add_argument("--T", type=int, default=None, help="override T, noise levels (T-1 iterations), >= 2")
     p.add_argument("--horizon", type=int, default=None, help="override H, actions per sequence")
-    p.add_argument("--no-render", action="store_true", help="skip the HTML renders and the convergence plot")
+    p.add_argument(
+        "--render",
+        default="gif",
+        choices=RENDER_FORMATS,
+        help="format of the final trajectories' renders: gif (MuJoCo's offscreen renderer, EGL or OSMesa, views "
+        "offline; MUJOCO_GL picks the backend), html (Brax's viewer, loads its script from a CDN) or both [gif]",
+    )
+    p.add_argument("--no-render", action="store_true", help="skip the renders and the convergence plot")
     p.add_argument(
         "--records",
         default=None,

@@ -16,6 +16,9 @@ from alpmbd import validation
 from alpmbd.tasks import brax_tasks
 
 SCALES = ("quick", "paper")
+RENDER_FORMATS = ("gif", "html", "both")
+"""Formats of the renders: ``gif`` (MuJoCo's offscreen renderer; views offline), ``html`` (Brax's
+viewer; loads its script from a CDN) or ``both``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,7 +78,10 @@ class Table1Config:
         that has one (:meth:`method_params`).
       fast_compile: on a CPU, compile with XLA's ``xla_cpu_use_fusion_emitters=False``
         (about a third less compile time at the same speed; ``docs/brax.md``).
-      render: write the HTML renders and the convergence plot.
+      render: write the renders and the convergence plot.
+      render_format: the renders' format, one of :data:`RENDER_FORMATS` (default ``gif``, as
+        the CLI's ``--render``). Renders are no results: this is not part of a cell's key or of the sweep's
+        identity, and a GIF without an OpenGL backend is skipped with one sentence.
     """
 
     scale: str = "quick"
@@ -97,9 +103,11 @@ class Table1Config:
     elite_fraction: float | None = None
     fast_compile: bool = True
     render: bool = True
+    render_format: str = "gif"
 
     def __post_init__(self) -> None:
         validation.check_choice("scale", self.scale, SCALES)
+        validation.check_choice("render format", self.render_format, RENDER_FORMATS)
         if not self.tasks:
             raise validation.InputError("tasks must name at least one task.")
         for task in self.tasks:

@@ -38,6 +38,11 @@ def run(
         written there too, and a cell found there is not run again, so a sweep resumes on a
         fresh machine from committed records (:func:`~alpmbd.experiments.table1.cells.scan_cells`).
 
+    With ``config.render``, the payload's ``render`` holds the renders' ``format``, their
+    OpenGL backend ``gl_backend`` (``egl``, ``osmesa``, ...; None when no GIF was asked for
+    or none renders) and ``notes``, one sentence per render skipped (a render never stops
+    the sweep; :func:`~alpmbd.experiments.table1.figures.render_cells`); nothing is printed.
+
     Raises:
       InputError: bad configuration, too few devices, a budget that does not fit in
         memory, or an ``out`` folder holding a sweep with a different budget.
@@ -85,10 +90,12 @@ def run(
         "table_json": str(out / "table1.json"),
         "config": str(out / "config.json"),
     }
+    renders: dict = {}
     if config.render:
         if plot_convergence(config, cells, config.first_seed, out / "convergence.png"):
             files["convergence"] = str(out / "convergence.png")
-        files["renders"] = render_cells(config, runner, cells, config.first_seed, out)
+        renders = render_cells(config, runner, cells, config.first_seed, out)
+        files["renders"] = renders.pop("files")
     rows = assemble(config, cells)
     meta = {
         "devices": runner.num_devices,
@@ -113,6 +120,8 @@ def run(
         "paper": paper_record(),
         "files": files,
     } | meta
+    if config.render:
+        payload["render"] = renders  # format, OpenGL backend, notes (render_cells)
     io.write_json(out / "table1.json", payload)
     io.write_text(out / "table1.md", format_markdown(config, rows, meta))
     return payload
