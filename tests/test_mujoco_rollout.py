@@ -235,5 +235,15 @@ def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path
     ]
     assert fresh["rows"]["halfcheetah"]["methods"]["lp"]["per_seed"] == per_seed
     assert not (tmp_path / "b" / "cells").exists()  # nothing was solved, no render of a compact record
+    # --report-only: the table of what the records hold, a seed not run shown as missing, nothing solved
+    three = _config("halfcheetah", "lp", (16, 3, 5), seeds=3, render=False)
+    report = table1.run(three, tmp_path / "d", progress=False, runner=runner, records=records, report_only=True)
+    assert (report["cells_run"], report["cells_reused"], report["cells_missing"]) == (0, 2, [["halfcheetah", "lp", 2]])
+    assert report["rows"]["halfcheetah"]["methods"]["lp"]["per_seed"] == per_seed
+    recorded = [json.loads(table1.cell_path(records, "halfcheetah", "lp", s).read_text()) for s in (0, 1)]
+    assert report["cells_wall_s"] == pytest.approx(sum(c["solve_s"] + c["compile_s"] for c in recorded))
+    md = (tmp_path / "d" / "table1.md").read_text()
+    assert "(2/3 seeds)" in md and "1 cells missing" in md and report["machine"]["logical_cores"] == os.cpu_count()
+    assert not (tmp_path / "d" / "cells").exists() and not table1.cell_path(records, "halfcheetah", "lp", 2).exists()
     other = _config("halfcheetah", "lp", (16, 4, 5), render=False)  # another budget: the record is not its cell
     assert table1.run(other, tmp_path / "c", progress=False, runner=runner, records=records)["cells_run"] == 1

@@ -153,7 +153,7 @@ def _cmd(args: argparse.Namespace) -> int:
     out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
     records = None if args.records is None else Path(args.records)
-    payload = run(config, out, progress=not args.quiet, records=records)
+    payload = run(config, out, progress=not args.quiet, records=records, report_only=args.report_only)
     print(format_summary(payload))
     if payload.get("cells_rerun_stale_format"):
         print(f"stale:   {len(payload['cells_rerun_stale_format'])} cells of another result format run again")
@@ -228,6 +228,12 @@ def add_subcommand(subparsers) -> None:
         "offline; MUJOCO_GL picks the backend), html (Brax's viewer, loads its script from a CDN) or both [gif]",
     )
     p.add_argument("--no-render", action="store_true", help="skip the renders and the convergence plot")
+    p.add_argument(
+        "--report-only",
+        dest="report_only",
+        action="store_true",
+        help="run no cell: write the table of the cells already in --out and --records (missing ones shown as such)",
+    )
     p.add_argument(
         "--records",
         default=None,

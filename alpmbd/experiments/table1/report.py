@@ -139,6 +139,15 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
             f"This invocation: {meta['cells_run']} cells run, {meta['cells_reused']} reused from disk, "
             f"{meta['sweep_wall_s']:.0f} s wall in total (compiles, renders and plots included).",
         ]
+    if meta.get("cells_wall_s") is not None:
+        machine = meta.get("machine") or {}
+        lines += [
+            "",
+            f"Cells in this table: {meta['cells_wall_s']:.0f} s of solve and compile time summed over the finished "
+            f"cells (each cell's own measurement, whichever run made it); "
+            f"{len(meta.get('cells_missing', []))} cells missing. Assembled on: {machine.get('cpu', 'unknown CPU')}, "
+            f"{machine.get('logical_cores', '?')} logical cores, {machine.get('os', 'unknown OS')}.",
+        ]
     lines += ["", *paper_markdown()]
     return "\n".join(lines) + "\n"
 

@@ -24,7 +24,12 @@ from alpmbd.experiments.table1.runner import Runner
 
 
 def run(
-    config: Table1Config, out: Path, progress: bool = True, runner: Runner | None = None, records: Path | None = None
+    config: Table1Config,
+    out: Path,
+    progress: bool = True,
+    runner: Runner | None = None,
+    records: Path | None = None,
+    report_only: bool = False,
 ) -> dict:
     """Run (or resume) the sweep into ``out`` and write the table; returns the ``table1.json`` payload.
 
@@ -37,6 +42,9 @@ def run(
         finished cell's compact record (key, scores, timings; no actions or history) is
         written there too, and a cell found there is not run again, so a sweep resumes on a
         fresh machine from committed records (:func:`~alpmbd.experiments.table1.cells.scan_cells`).
+      report_only: run no cell: write the table of the cells already in ``out`` and
+        ``records``; a cell not there is shown as missing (``n/a``, or ``k/K seeds``), never
+        estimated. The payload's ``cells_missing`` lists them either way.
 
     With ``config.render``, the payload's ``render`` holds the renders' ``format``, their
     OpenGL backend ``gl_backend`` (``egl``, ``osmesa``, ...; None when no GIF was asked for
@@ -74,7 +82,7 @@ def run(
                 f"table1: {len(stale)} cell(s) in {out / 'cells'} have another result format than "
                 f"{cells_lib.RESULT_FORMAT} (older code); running them again."
             )
-        for task_name, m, s in todo:
+        for task_name, m, s in [] if report_only else todo:
             bar.set_description(f"table1 {task_name}/{m}/seed{s}")
             rec = runner.run_cell(config, task_name, m, s)
             cells_lib.write_cell(out, rec)
@@ -97,11 +105,15 @@ def run(
         renders = render_cells(config, runner, cells, config.first_seed, out)
         files["renders"] = renders.pop("files")
     rows = assemble(config, cells)
+    missing = [list(cell) for cell in todo if cell not in cells]
     meta = {
         "devices": runner.num_devices,
         "platform": runner.platform,
-        "cells_run": len(todo),
+        "machine": machine_record(),
+        "cells_run": 0 if report_only else len(todo),
         "cells_reused": total - len(todo),
+        "cells_missing": missing,
+        "cells_wall_s": sum(r["solve_s"] + r["compile_s"] for r in cells.values()),
         "cells_rerun_unreadable": unreadable,
         "cells_rerun_stale_format": stale,
         "result_format": cells_lib.RESULT_FORMAT,
@@ -125,6 +137,22 @@ def run(
     io.write_json(out / "table1.json", payload)
     io.write_text(out / "table1.md", format_markdown(config, rows, meta))
     return payload
+
+
+def machine_record() -> dict:
+    """The machine a table was assembled on: OS, CPU model (where ``/proc/cpuinfo`` names it) and logical cores."""
+    import os
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"os": platform.platform(), "cpu": cpu, "logical_cores": os.cpu_count()}
 
 
 def config_record(config: Table1Config, runner: Runner) -> dict:
