@@ -73,6 +73,13 @@ def test_table2_markdown_renders_our_numbers_then_the_paper_block_verbatim():
     assert "| LP-MBD | 17 | 1.80 | **-55.50 ± 1.25** | **3.50** | 1 |" in ours  # best reward and fastest
     assert "| ALP-MBD | 12.35 ± 3.21 | 1.23 ± 0.50 | -57.00 ± 0.00 | 4.50 | 0 |" in ours
     assert "3498" not in ours and "45.5" not in ours  # no paper number in our table
+    assert "- ALP-MBD minus" not in md  # no differences in the payload: none printed
+    diffs = {"VP-MBD": {"mean": 3.123, "low": 1.0, "high": 5.246, "n": 3}, "LP-MBD": {"mean": None}}
+    ours = table2.to_markdown(payload | {"adaptive_minus_fixed": diffs}).split("## The paper's Table II")[0]
+    # the difference is a list of its own after the notes (a blank line before), one item per fixed row with data
+    item = "- ALP-MBD minus VP-MBD, seed by seed: 3.12 (95% CI over 3 seeds [1.00, 5.25])."
+    assert f"policy forward pass).\n\n{item}\n\n" in ours
+    assert "minus LP-MBD" not in ours
 
 
 def test_shipped_policy_is_an_alp_policy_made_by_the_committed_config():

@@ -214,12 +214,14 @@ def to_markdown(payload: dict) -> str:
         "adaptive row: mean ± std over all control steps of all seeds. Runtime: median per control step after",
         "compile on this machine (the adaptive row includes the policy forward pass).",
     ]
-    for other, d in payload.get("adaptive_minus_fixed", {}).items():
-        if d["mean"] is not None:
-            lines.append(
-                f"{rows[-1]['method']} minus {other}, seed by seed: {d['mean']:.2f} "
-                f"(95% CI over {d['n']} seeds [{d['low']:.2f}, {d['high']:.2f}])."
-            )
+    differences = [(other, d) for other, d in payload.get("adaptive_minus_fixed", {}).items() if d["mean"] is not None]
+    if differences:
+        lines.append("")  # a list of its own, not lines run into the paragraph above
+    for other, d in differences:
+        lines.append(
+            f"- {rows[-1]['method']} minus {other}, seed by seed: {d['mean']:.2f} "
+            f"(95% CI over {d['n']} seeds [{d['low']:.2f}, {d['high']:.2f}])."
+        )
     lines += [
         "",
         "## The paper's Table II (as printed; its own reward weights and track, PyTorch on an RTX 4090)",
