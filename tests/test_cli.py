@@ -74,6 +74,7 @@ def test_schedule_plot(tmp_path, capsys):
         (["train", "--resume", "no/such/run"], "does not exist"),
         (["table2", "--policy", "no/such/policy", "--out", "unused"], "does not exist"),
         (["table2", "--seeds", "0", "--out", "unused"], "seeds must be an integer >= 1, got 0."),
+        (["table2", "--temperature", "0", "--out", "unused"], "temperature must be finite and > 0, got 0."),
         (["table1", "--tasks", "hopper,humanoid", "--out", "unused"], "task must be one of ant, halfcheetah"),
         (["table1", "--samples", "0", "--out", "unused"], "samples (N) must be an integer >= 1, got 0."),
         (["generalize", "--track", "moon", "--out", "unused"], "track must be one of"),
@@ -84,6 +85,17 @@ def test_bad_input_is_one_sentence_and_exit_2(argv, message, capsys):
     err = capsys.readouterr().err.strip()
     assert message in err
     assert len(err.splitlines()) == 1
+
+
+def test_table2_temperature_reaches_every_method(tmp_path, monkeypatch):
+    from alpmbd.experiments import table2
+
+    seen = []
+    monkeypatch.setattr(table2, "run", lambda config, out, progress=True: seen.append(config) or {})
+    monkeypatch.setattr(table2, "format_summary", lambda payload: "")
+    assert cli.main(["table2", "--temperature", "0.1", "--quiet", "--out", str(tmp_path / "t")]) == 0
+    assert cli.main(["table2", "--quiet", "--out", str(tmp_path / "u")]) == 0
+    assert [c.temperature for c in seen] == [0.1, table2.Table2Config().temperature]
 
 
 def test_console_script_exit_status_and_no_traceback():

@@ -161,8 +161,9 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser(
         "generalize",
-        help="the S-trained ALP policy on an unseen track (oval)",
-        description="Run the S-trained ALP policy (the shipped one by default) on a track it was not trained on; "
+        help="the ALP policy on a track it never saw (oval by default)",
+        description="Run a trained ALP policy (the shipped one, trained on generated tracks, by default) on a track "
+        "it was not trained on; "
         "writes the episodes' summary, a figure and config.json to --out.",
     )
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")

@@ -76,6 +76,7 @@ class Table2Config:
         track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("T", self.T, 2)
+        validation.check_positive("temperature", self.temperature)
 
 
 Config = Table2Config
@@ -281,7 +282,10 @@ def format_summary(payload: dict) -> str:
 
 def _cmd(args: argparse.Namespace) -> int:
     defaults = Table2Config()
-    config = Table2Config(policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track)
+    temperature = defaults.temperature if args.temperature is None else args.temperature
+    config = Table2Config(
+        policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track, temperature=temperature
+    )
     out = common.out_dir(args, "table2")
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
@@ -300,5 +304,11 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
     p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
     p.add_argument("--seeds", type=int, default=5, help="episodes per method >= 1 [5]")
+    p.add_argument(
+        "--temperature",
+        type=float,
+        default=None,
+        help=f"the sampler's softmax weighting temperature > 0, every method [{vehicle.TEMPERATURE}]",
+    )
     common.add_run_args(p, "table2")
     p.set_defaults(func=_cmd)
