@@ -72,6 +72,13 @@ DEFAULT_BACKEND_SOLVES = {
 """The other four tasks on their default Brax backend: (method, (N, T, H), least clear improvement)."""
 
 
+ALL_TASKS_ON_DEFAULT_BACKEND = os.environ.get("ALPMBD_BRAX_ALL") == "1"
+"""The four tests below compile Brax's physics of four more tasks (pusher's ``generalized`` the largest),
+which the 15-minute CI budget cannot hold: ``ALPMBD_BRAX_ALL=1`` runs them (ant, halfcheetah and walker2d
+passed when added; pusher measured +0.030 over the zero sequence at this budget, against its 0.02 margin)."""
+
+
+@pytest.mark.skipif(not ALL_TASKS_ON_DEFAULT_BACKEND, reason="set ALPMBD_BRAX_ALL=1 to run (CI time budget)")
 @pytest.mark.parametrize("task", sorted(DEFAULT_BACKEND_SOLVES))
 def test_the_other_tasks_are_built_reset_stepped_and_solved_on_their_default_backend(runner, task):
     method, (N, T, H), margin = DEFAULT_BACKEND_SOLVES[task]
