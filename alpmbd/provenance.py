@@ -1,8 +1,9 @@
-"""Where a result came from: the code revision and the library versions (recorded beside trained policies)."""
+"""Where a result came from: the code revision, the library versions and the machine (recorded beside results)."""
 
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import platform
 import subprocess
 from pathlib import Path
@@ -43,3 +44,16 @@ def library_versions() -> dict:
         except importlib.metadata.PackageNotFoundError:
             continue
     return versions
+
+
+def machine() -> dict:
+    """The machine a result was made or assembled on: OS, CPU model (where ``/proc/cpuinfo`` names it) and logical cores."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"os": platform.platform(), "cpu": cpu, "logical_cores": os.cpu_count()}

@@ -13,7 +13,7 @@ import platform
 import time
 from pathlib import Path
 
-from alpmbd import io, validation
+from alpmbd import io, provenance, validation
 from alpmbd.experiments import common
 from alpmbd.experiments.table1 import cells as cells_lib
 from alpmbd.experiments.table1.config import Table1Config
@@ -109,7 +109,7 @@ def run(
     meta = {
         "devices": runner.num_devices,
         "platform": runner.platform,
-        "machine": machine_record(),
+        "machine": provenance.machine(),
         "cells_run": 0 if report_only else len(todo),
         "cells_reused": total - len(todo),
         "cells_missing": missing,
@@ -137,22 +137,6 @@ def run(
     io.write_json(out / "table1.json", payload)
     io.write_text(out / "table1.md", format_markdown(config, rows, meta))
     return payload
-
-
-def machine_record() -> dict:
-    """The machine a table was assembled on: OS, CPU model (where ``/proc/cpuinfo`` names it) and logical cores."""
-    import os
-    import platform
-
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"os": platform.platform(), "cpu": cpu, "logical_cores": os.cpu_count()}
 
 
 def config_record(config: Table1Config, runner: Runner) -> dict:
