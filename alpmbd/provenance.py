@@ -47,7 +47,10 @@ def library_versions() -> dict:
 
 
 def machine() -> dict:
-    """The machine a result was made or assembled on: OS, CPU model (where ``/proc/cpuinfo`` names it) and logical cores."""
+    """The machine a result was made or assembled on.
+
+    Returns ``{"os", "cpu", "logical_cores"}``; the CPU model comes from ``/proc/cpuinfo`` where it names one.
+    """
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
