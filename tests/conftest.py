@@ -1,5 +1,10 @@
-"""Fixtures shared by several test files."""
+"""Fixtures shared by several test files, and the session's JAX compilation cache."""
 
+import os
+import shutil
+import tempfile
+
+import jax
 import pytest
 
 from alpmbd import methods as methods_lib
@@ -23,3 +28,24 @@ def flat_method():
         yield spec
     finally:
         methods_lib.unregister_method("flat")
+
+
+def pytest_configure(config):
+    """One JAX compilation cache for the whole test session, shared by the xdist workers.
+
+    Many tests compile the same programs (the same tiny training run, episode or Brax solve under
+    another test's name); with the cache each is compiled once per session. The folder is new for each
+    session (the workers inherit its path from the controller) and removed at the end, so a run never
+    reads what an earlier run compiled.
+    """
+    if "ALPMBD_TEST_JAX_CACHE" not in os.environ:
+        os.environ["ALPMBD_TEST_JAX_CACHE"] = tempfile.mkdtemp(prefix="alpmbd-jax-cache-")
+        config._alpmbd_owns_jax_cache = True
+    jax.config.update("jax_compilation_cache_dir", os.environ["ALPMBD_TEST_JAX_CACHE"])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def pytest_unconfigure(config):
+    if getattr(config, "_alpmbd_owns_jax_cache", False):
+        shutil.rmtree(os.environ.pop("ALPMBD_TEST_JAX_CACHE"), ignore_errors=True)
