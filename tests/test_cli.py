@@ -78,6 +78,7 @@ def test_schedule_plot(tmp_path, capsys):
         (["table1", "--tasks", "hopper,humanoid", "--out", "unused"], "task must be one of ant, halfcheetah"),
         (["table1", "--samples", "0", "--out", "unused"], "samples (N) must be an integer >= 1, got 0."),
         (["generalize", "--track", "moon", "--out", "unused"], "track must be one of"),
+        (["generalize", "--temperature", "-0.5", "--out", "unused"], "temperature must be finite and > 0, got -0.5."),
     ],
 )
 def test_bad_input_is_one_sentence_and_exit_2(argv, message, capsys):
@@ -96,6 +97,26 @@ def test_table2_temperature_reaches_every_method(tmp_path, monkeypatch):
     assert cli.main(["table2", "--temperature", "0.1", "--quiet", "--out", str(tmp_path / "t")]) == 0
     assert cli.main(["table2", "--quiet", "--out", str(tmp_path / "u")]) == 0
     assert [c.temperature for c in seen] == [0.1, table2.Table2Config().temperature]
+
+
+def test_generalize_temperature_reaches_the_drive(tmp_path, monkeypatch):
+    from alpmbd.experiments import generalization, table2
+
+    class Stop(Exception):
+        pass
+
+    seen = []
+
+    def drive(config, track, progress):  # table2's adaptive drive, as generalize calls it
+        seen.append(config)
+        raise Stop
+
+    monkeypatch.setattr(table2, "run_adaptive", drive)
+    for argv in (["--temperature", "0.2"], []):
+        with pytest.raises(Stop):
+            cli.main(["generalize", *argv, "--quiet", "--out", str(tmp_path / f"g{len(seen)}")])
+    assert [c.temperature for c in seen] == [0.2, generalization.GeneralizationConfig().temperature]
+    assert generalization.GeneralizationConfig().temperature == table2.Table2Config().temperature
 
 
 def test_console_script_exit_status_and_no_traceback():

@@ -23,7 +23,7 @@ import numpy as np
 from alpmbd import io, validation
 from alpmbd.experiments import adaptive_run, common, table2
 from alpmbd.policies import SHIPPED_POLICY
-from alpmbd.tasks import track_io
+from alpmbd.tasks import track_io, vehicle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +36,7 @@ class GeneralizationConfig:
       seeds: episodes, >= 1.
       near_m: "near the obstacle" means within this many metres of its boundary.
       seed: base seed.
+      temperature: the sampler's softmax weighting temperature, > 0 (the vehicle task's 0.03).
     """
 
     policy: str = str(SHIPPED_POLICY)
@@ -43,11 +44,13 @@ class GeneralizationConfig:
     seeds: int = 1
     near_m: float = 3.0
     seed: int = 0
+    temperature: float = vehicle.TEMPERATURE
 
     def __post_init__(self) -> None:
         track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_positive("near_m", self.near_m)
+        validation.check_positive("temperature", self.temperature)
 
 
 Config = GeneralizationConfig
@@ -82,7 +85,9 @@ def analyse(episodes: list[dict], near_m: float) -> dict:
 
 def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     """Drive, analyse and write the files into ``out``."""
-    t2 = table2.Table2Config(policy=config.policy, track=config.track, seeds=config.seeds, seed=config.seed)
+    t2 = table2.Table2Config(
+        policy=config.policy, track=config.track, seeds=config.seeds, seed=config.seed, temperature=config.temperature
+    )
     # the policy (files, observation kind and length on this track) and --out are checked
     # before anything is written
     _, _, meta = table2.check_policy(config.policy, config.track)
@@ -149,7 +154,10 @@ def format_summary(payload: dict) -> str:
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    config = GeneralizationConfig(policy=args.policy or str(SHIPPED_POLICY), track=args.track, seeds=args.seeds)
+    temperature = vehicle.TEMPERATURE if args.temperature is None else args.temperature
+    config = GeneralizationConfig(
+        policy=args.policy or str(SHIPPED_POLICY), track=args.track, seeds=args.seeds, temperature=temperature
+    )
     out = common.out_dir(args, "generalize")
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
@@ -158,7 +166,8 @@ def _cmd(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
+    """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--temperature``, ``--quiet``,
+    ``--out``)."""
     p = subparsers.add_parser(
         "generalize",
         help="the ALP policy on a track it never saw (oval by default)",
@@ -169,5 +178,11 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
     p.add_argument("--track", default="oval", help="oval, s, eight, gen-<seed> or FILE.json [oval]")
     p.add_argument("--seeds", type=int, default=1, help="episodes >= 1 [1]")
+    p.add_argument(
+        "--temperature",
+        type=float,
+        default=None,
+        help=f"the sampler's softmax weighting temperature > 0 [{vehicle.TEMPERATURE}]",
+    )
     common.add_run_args(p, "generalize")
     p.set_defaults(func=_cmd)
