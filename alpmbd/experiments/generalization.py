@@ -154,9 +154,8 @@ def format_summary(payload: dict) -> str:
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    temperature = vehicle.TEMPERATURE if args.temperature is None else args.temperature
     config = GeneralizationConfig(
-        policy=args.policy or str(SHIPPED_POLICY), track=args.track, seeds=args.seeds, temperature=temperature
+        policy=args.policy or str(SHIPPED_POLICY), track=args.track, seeds=args.seeds, temperature=args.temperature
     )
     out = common.out_dir(args, "generalize")
     payload = run(config, out, progress=not args.quiet)
@@ -181,7 +180,7 @@ def add_subcommand(subparsers) -> None:
     p.add_argument(
         "--temperature",
         type=float,
-        default=None,
+        default=vehicle.TEMPERATURE,
         help=f"the sampler's softmax weighting temperature > 0 [{vehicle.TEMPERATURE}]",
     )
     common.add_run_args(p, "generalize")

@@ -282,9 +282,8 @@ def format_summary(payload: dict) -> str:
 
 def _cmd(args: argparse.Namespace) -> int:
     defaults = Table2Config()
-    temperature = defaults.temperature if args.temperature is None else args.temperature
     config = Table2Config(
-        policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track, temperature=temperature
+        policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track, temperature=args.temperature
     )
     out = common.out_dir(args, "table2")
     payload = run(config, out, progress=not args.quiet)
@@ -307,7 +306,7 @@ def add_subcommand(subparsers) -> None:
     p.add_argument(
         "--temperature",
         type=float,
-        default=None,
+        default=vehicle.TEMPERATURE,
         help=f"the sampler's softmax weighting temperature > 0, every method [{vehicle.TEMPERATURE}]",
     )
     common.add_run_args(p, "table2")
