@@ -81,6 +81,7 @@ def test_rows_labels_choices_and_temperatures_come_from_the_task_specs():
     cells = {(t, "lp", 0): _cell(config, t, "lp", 0, 0.25) for t in PAPER_ORDER}
     md = table1.format_markdown(config, table1.assemble(config, cells), _meta())
     ours = md[: md.index("## The paper's Table I")]
+    assert "mean ± std over 1 seed (population std)" in ours
     positions = [ours.index(f"| {specs[t].label} | **0.25 ± 0.00** |") for t in PAPER_ORDER]
     assert positions == sorted(positions)
 
@@ -169,6 +170,7 @@ def test_a_registered_method_gets_a_column_label_colour_and_cli_choice(tmp_path,
     assert rows["hopper"]["best"] == ["flat"] and rows["hopper"]["methods"]["flat"]["seeds_done"] == 2
     md = table1.format_markdown(config, rows, _meta())
     assert "| Task | LP-MBD | Flat-Test | zero actions |" in md  # registry order
+    assert "mean ± std over 2 seeds (population std)" in md
     assert "| Hopper | 0.30 ± 0.00 | **0.60 ± 0.00** | -0.50 ± 0.00 |" in md
     payload = {
         "methods": list(config.methods),
