@@ -100,7 +100,8 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
         "",
         f"Measured by `alpmbd table1` ({config.scale} scale): N = {b.num_samples} samples, T = {b.T} levels "
         f"({b.T - 1} iterations), H = {b.horizon}, the same for every method; mean ± std over "
-        f"{config.seeds} seed{'' if config.seeds == 1 else 's'} (population std); bold = best mean in the row (to 2 decimals). "
+        f"{config.seeds} seed{'' if config.seeds == 1 else 's'} (population std); "
+        "bold = best mean in the row (to 2 decimals). "
         f"Devices: {meta['devices']} x {meta['platform']}.",
         "",
         head,
