@@ -6,6 +6,8 @@ The sweep itself (solves, resume, renders) is tested on tiny budgets in ``tests/
 import argparse
 import dataclasses
 import json
+import math
+import statistics
 import subprocess
 import sys
 import types
@@ -14,7 +16,7 @@ import pytest
 
 from alpmbd import InputError, devices
 from alpmbd import methods as methods_lib
-from alpmbd.experiments import table1
+from alpmbd.experiments import common, table1
 from alpmbd.experiments.table1 import paper, sweep
 from alpmbd.tasks import brax_tasks
 
@@ -362,3 +364,38 @@ def test_a_sweep_split_into_seed_jobs_scans_and_assembles_only_its_seeds(tmp_pat
     done, todo, _, _ = table1.scan_cells(everything, tasks, tmp_path)
     assert len(done) == 4 and todo == []
     assert table1.assemble(everything, done)["hopper"]["methods"]["lp"]["per_seed"] == pytest.approx([0, 0.1, 0.2, 0.3])
+
+
+def test_methods_are_compared_seed_by_seed_with_a_student_t_interval():
+    config = table1.Table1Config(tasks=("hopper",), methods=("lp", "cem", "mppi"), seeds=4)
+    scores = {
+        "cem": [1.0, 1.2, 1.1, 0.9],
+        "lp": [2.0, 2.1, 2.3, 0.0],
+        "mppi": [1.5, 0.8, 1.6, 1.4],
+    }
+    cells = {
+        ("hopper", m, s): _cell(config, "hopper", m, s, v) for m, vals in scores.items() for s, v in enumerate(vals)
+    }
+    cells[("hopper", "lp", 3)]["score"] = None  # a non-finite final: seed 3 leaves the pairs with LP
+    rows = table1.assemble(config, cells)
+    paired = {(p["a"], p["b"]): p for p in rows["hopper"]["paired"]}
+    assert list(paired) == [("cem", "mppi"), ("cem", "lp"), ("mppi", "lp")]  # registry order, a before b
+    lp = paired[("cem", "lp")]
+    diffs = [-1.0, -0.9, -1.2]
+    half = common.student_t_quantile(0.95, 2) * statistics.stdev(diffs) / math.sqrt(3)
+    assert (lp["n"], lp["wins"]) == (3, 0)
+    assert (lp["mean"], lp["low"], lp["high"]) == pytest.approx((-31 / 30, -31 / 30 - half, -31 / 30 + half))
+    mppi = paired[("cem", "mppi")]
+    assert (mppi["n"], mppi["wins"]) == (4, 1)  # CEM ahead at seed 1 only
+    assert mppi["low"] < 0 < mppi["high"]
+
+    md = table1.format_markdown(config, rows, _meta())
+    assert "| Task | CEM − MPPI | CEM − LP-MBD | MPPI − LP-MBD |" in md
+    line = next(x for x in md.splitlines() if x.startswith("| Hopper | ") and "[" in x)
+    cells_md = line.split(" | ")[1:]
+    assert not cells_md[0].startswith("**") and cells_md[0].endswith(" 1/4")  # interval covers 0: not bold
+    assert cells_md[1] == f"**{lp['mean']:+.3f} [{lp['low']:+.3f}, {lp['high']:+.3f}]** 0/3"
+
+    one = table1.Table1Config(tasks=("hopper",), methods=("lp", "cem"), seeds=1)
+    md = table1.format_markdown(one, table1.assemble(one, cells), _meta())
+    assert "| Hopper | -1.000 (0/1) |" in md  # one seed: a difference, no interval

@@ -9,10 +9,11 @@ labels come from the same registries. The paper's own table is a separate block
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Iterable
 
 from alpmbd import methods as methods_lib
-from alpmbd.experiments.common import mean_std
+from alpmbd.experiments.common import mean_std, t_interval
 from alpmbd.experiments.table1.config import Table1Config
 from alpmbd.experiments.table1.paper import paper_markdown
 from alpmbd.tasks import brax_tasks
@@ -76,8 +77,44 @@ def assemble(config: Table1Config, cells: dict) -> dict:
             "methods": row,
             "best": best,
             "zero_action": mean_std(zero_by_seed[s] for s in sorted(zero_by_seed)),
+            "paired": paired_differences(config, cells, task),
         }
     return rows
+
+
+def paired_differences(config: Table1Config, cells: dict, task: str, level: float = 0.95) -> list[dict]:
+    """Every pair of methods on ``task``, compared seed by seed (all methods of a seed start from one state).
+
+    For methods ``a`` before ``b`` in the registry's order, over the seeds where both scores
+    are finite: ``score(a) - score(b)``'s mean and Student-t ``level`` interval
+    (:func:`~alpmbd.experiments.common.t_interval`; None bounds below two seeds), ``n`` seeds
+    and ``wins``, the seeds where ``a`` scored higher.
+
+    Returns:
+      ``[{"a", "b", "mean", "low", "high", "n", "wins"}, ...]`` in ``itertools.combinations`` order.
+    """
+    out = []
+    for a, b in itertools.combinations(method_order(config.methods), 2):
+        pairs = []
+        for s in config.seed_range:
+            ra, rb = cells.get((task, a, s)), cells.get((task, b, s))
+            if ra is not None and rb is not None and ra["score"] is not None and rb["score"] is not None:
+                pairs.append((ra["score"], rb["score"]))
+        diff = t_interval((x - y for x, y in pairs), level)
+        out.append({"a": a, "b": b, **diff, "wins": sum(x > y for x, y in pairs)})
+    return out
+
+
+def _fmt_paired(p: dict) -> str:
+    """``+0.19 [+0.07, +0.31] 3/3``: mean difference, interval (bold when it excludes 0), wins of ``a``."""
+    if p["n"] == 0:
+        return "n/a"
+    if p["low"] is None:
+        return f"{p['mean']:+.3f} ({p['wins']}/1)"
+    text = f"{p['mean']:+.3f} [{p['low']:+.3f}, {p['high']:+.3f}]"
+    if p["low"] > 0 or p["high"] < 0:
+        text = f"**{text}**"
+    return f"{text} {p['wins']}/{p['n']}"
 
 
 def _fmt(stats: dict) -> str:
@@ -134,6 +171,20 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
             else:
                 cells.append(f"{r['solve_s']['mean']:.1f} s / {r['compile_s']:.1f} s")
         lines.append(f"| {row_labels[task]} | " + " | ".join(cells) + " |")
+    pairs = list(itertools.combinations(config.methods, 2))
+    if pairs:
+        lines += [
+            "",
+            "Paired by seed (every method of a seed starts from the same initial state): the first method's score "
+            "minus the second's, mean over the seeds both finished, its 95% Student-t interval (bold: the interval "
+            "excludes 0) and the seeds the first won.",
+            "",
+            "| Task | " + " | ".join(f"{labels[a]} − {labels[b]}" for a, b in pairs) + " |",
+            "|---" * (len(pairs) + 1) + "|",
+        ]
+        for task in tasks:
+            by_pair = {(p["a"], p["b"]): p for p in rows[task]["paired"]}
+            lines.append(f"| {row_labels[task]} | " + " | ".join(_fmt_paired(by_pair[ab]) for ab in pairs) + " |")
     if meta.get("sweep_wall_s") is not None:
         lines += [
             "",
