@@ -16,8 +16,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import InputError
+from alpmbd import InputError, provenance
 from alpmbd.experiments import table1
+from alpmbd.experiments.table1 import report
 from alpmbd.tasks import brax_tasks, mujoco_rollout
 
 SOLVES = {
@@ -164,6 +165,10 @@ def test_sweep_on_mujoco_writes_cells_that_resume_and_a_render(runner, tmp_path)
     again = json.loads(path.read_text())
     assert again["actions"] == original["actions"] and again["score"] == original["score"]
     assert again["threads"] == runner.task("halfcheetah", "mujoco").engine.threads
+    assert again["code_revision"] == provenance.code_revision()  # which code solved the cell
+    assert second["cells_code_revisions"] == {report.revision_label(provenance.code_revision()): 2}
+    assert again["machine"] == provenance.machine()  # whose cores the timings are
+    assert second["cells_machines"] == {report.machine_label(provenance.machine()): 2}
     html = (tmp_path / "render" / "halfcheetah-lp.html").read_text()
     assert "<html" in html.lower()
     record = json.loads((tmp_path / "config.json").read_text())

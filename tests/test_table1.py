@@ -17,7 +17,7 @@ import pytest
 from alpmbd import InputError, devices
 from alpmbd import methods as methods_lib
 from alpmbd.experiments import common, table1
-from alpmbd.experiments.table1 import paper, sweep
+from alpmbd.experiments.table1 import paper, report, sweep
 from alpmbd.tasks import brax_tasks
 
 PAPER_ORDER = ("ant", "hopper", "halfcheetah", "walker2d", "reacher", "pusher")
@@ -399,3 +399,37 @@ def test_methods_are_compared_seed_by_seed_with_a_student_t_interval():
     one = table1.Table1Config(tasks=("hopper",), methods=("lp", "cem"), seeds=1)
     md = table1.format_markdown(one, table1.assemble(one, cells), _meta())
     assert "| Hopper | -1.000 (0/1) |" in md  # one seed: a difference, no interval
+
+
+def test_the_table_counts_the_cells_each_code_revision_and_machine_solved():
+    config = table1.Table1Config(tasks=("hopper",), methods=("cem", "lp"), seeds=3)
+    sha_a, sha_b = "a" * 40, "b" * 40
+    revisions = {
+        ("cem", 0): {"commit": sha_a, "dirty": False},
+        ("cem", 1): {"commit": sha_a, "dirty": False},
+        ("cem", 2): {"commit": sha_a, "dirty": True},
+        ("lp", 0): {"commit": sha_b, "dirty": False},
+        ("lp", 1): {"commit": None, "dirty": None},  # run from an installed wheel
+        ("lp", 2): None,  # written before records held their revision
+    }
+    cells = {}
+    for (m, s), revision in revisions.items():
+        cells[("hopper", m, s)] = _cell(config, "hopper", m, s, 0.1 * s)
+        if revision is not None:
+            cells[("hopper", m, s)]["code_revision"] = revision
+    counts = report.code_revisions(cells)
+    assert counts == {sha_a: 2, sha_a + "+dirty": 1, sha_b: 1, "no git checkout": 1, "not recorded": 1}
+    assert list(counts)[0] == sha_a  # most cells first, then by label
+    for (m, s), cpu in {("cem", 0): "Xeon", ("cem", 1): "EPYC", ("lp", 0): "EPYC"}.items():
+        cells[("hopper", m, s)]["machine"] = {"os": "Linux", "cpu": cpu, "logical_cores": 2}
+    machines = report.cell_machines(cells)
+    assert machines == {"not recorded": 3, "EPYC, 2 logical cores": 2, "Xeon, 2 logical cores": 1}
+    meta = _meta() | {"cells_wall_s": 21.0, "machine": {}, "cells_code_revisions": counts, "cells_machines": machines}
+    md = table1.format_markdown(config, table1.assemble(config, cells), meta)
+    assert (
+        "Machines that solved them: not recorded (3 cells), EPYC, 2 logical cores (2 cells), Xeon, 2 logical cores "
+        "(1 cell). Code revisions that solved them: aaaaaaa (2 cells), aaaaaaa+dirty (1 cell), bbbbbbb (1 cell), "
+        "no git checkout (1 cell), not recorded (1 cell)." in md
+    )
+    plain = table1.format_markdown(config, table1.assemble(config, cells), _meta())
+    assert "Code revisions" not in plain and "Machines that" not in plain

@@ -105,6 +105,73 @@ def paired_differences(config: Table1Config, cells: dict, task: str, level: floa
     return out
 
 
+NOT_RECORDED = "not recorded"
+"""The :func:`code_revisions` label of a cell record without ``code_revision`` (written before records held it)."""
+
+
+def revision_label(revision: dict | None) -> str:
+    """A cell's ``code_revision`` as one label: the commit (``+dirty`` when tracked files differed), else a phrase.
+
+    ``None`` (no field) is :data:`NOT_RECORDED`; a commit of ``None`` (not run from a git checkout) is
+    ``no git checkout``.
+    """
+    if revision is None:
+        return NOT_RECORDED
+    if revision.get("commit") is None:
+        return "no git checkout"
+    return revision["commit"] + ("+dirty" if revision.get("dirty") else "")
+
+
+def machine_label(machine: dict | None) -> str:
+    """A cell's ``machine`` (:func:`alpmbd.provenance.machine`) as one label: ``CPU model, K logical cores``.
+
+    ``None`` (no field) is :data:`NOT_RECORDED`.
+    """
+    if machine is None:
+        return NOT_RECORDED
+    return f"{machine.get('cpu') or 'unknown CPU'}, {machine.get('logical_cores', '?')} logical cores"
+
+
+def _count(labels: Iterable[str]) -> dict[str, int]:
+    """``{label: occurrences}``, most first, ties by label."""
+    counts: dict[str, int] = {}
+    for label in labels:
+        counts[label] = counts.get(label, 0) + 1
+    return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+
+
+def code_revisions(cells: dict) -> dict[str, int]:
+    """``{revision label: number of cells}`` over cell records ``{(task, method, seed): record}``, most cells first.
+
+    Labels are :func:`revision_label`'s, so a table assembled from cells of several sessions says which code
+    solved them.
+    """
+    return _count(revision_label(r.get("code_revision")) for r in cells.values())
+
+
+def cell_machines(cells: dict) -> dict[str, int]:
+    """``{machine label: number of cells}`` (:func:`machine_label`) over cell records, most cells first.
+
+    A cell's timings are those of the machine that solved it, which need not be the one that assembled the table.
+    """
+    return _count(machine_label(r.get("machine")) for r in cells.values())
+
+
+def _fmt_counts(counts: dict[str, int]) -> str:
+    """``Intel Xeon, 2 logical cores (4 cells), not recorded (93 cells)``."""
+    return ", ".join(f"{k} ({n} cell{'' if n == 1 else 's'})" for k, n in counts.items())
+
+
+def _fmt_revisions(counts: dict[str, int]) -> str:
+    """``9fa7d42 (4 cells), not recorded (93 cells)``: commits shortened to 7 hex digits."""
+
+    def short(label: str) -> str:
+        sha, _, dirty = label.partition("+")
+        return (sha[:7] + ("+" + dirty if dirty else "")) if len(sha) == 40 else label
+
+    return _fmt_counts({short(k): n for k, n in counts.items()})
+
+
 def _fmt_paired(p: dict) -> str:
     """``+0.19 [+0.07, +0.31] 3/3``: mean difference, interval (bold when it excludes 0), wins of ``a``."""
     if p["n"] == 0:
@@ -200,6 +267,10 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
             f"{len(meta.get('cells_missing', []))} cells missing. Assembled on: {machine.get('cpu', 'unknown CPU')}, "
             f"{machine.get('logical_cores', '?')} logical cores, {machine.get('os', 'unknown OS')}.",
         ]
+        if meta.get("cells_machines"):
+            lines[-1] += f" Machines that solved them: {_fmt_counts(meta['cells_machines'])}."
+        if meta.get("cells_code_revisions"):
+            lines[-1] += f" Code revisions that solved them: {_fmt_revisions(meta['cells_code_revisions'])}."
     lines += ["", *paper_markdown()]
     return "\n".join(lines) + "\n"
 

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from alpmbd import methods as methods_lib
+from alpmbd import provenance
 from alpmbd.experiments.common import json_float
 from alpmbd.experiments.table1.cells import RESULT_FORMAT, cell_key
 from alpmbd.experiments.table1.config import Budget, Table1Config, make_method
@@ -183,6 +184,8 @@ class Runner:
             "platform": self.platform,
             "threads": task.engine.threads if task.backend == "mujoco" else None,
             "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            "code_revision": provenance.code_revision(),  # not in the key: a resume reuses cells of older code
+            "machine": provenance.machine(),  # whose cores the timings are
         }
 
 

@@ -19,7 +19,14 @@ from alpmbd.experiments.table1 import cells as cells_lib
 from alpmbd.experiments.table1.config import Table1Config
 from alpmbd.experiments.table1.figures import plot_convergence, render_cells
 from alpmbd.experiments.table1.paper import paper_record
-from alpmbd.experiments.table1.report import assemble, format_markdown, method_labels, task_labels
+from alpmbd.experiments.table1.report import (
+    assemble,
+    cell_machines,
+    code_revisions,
+    format_markdown,
+    method_labels,
+    task_labels,
+)
 from alpmbd.experiments.table1.runner import Runner
 
 
@@ -114,6 +121,8 @@ def run(
         "cells_reused": total - len(todo),
         "cells_missing": missing,
         "cells_wall_s": sum(r["solve_s"] + r["compile_s"] for r in cells.values()),
+        "cells_code_revisions": code_revisions(cells),
+        "cells_machines": cell_machines(cells),
         "cells_rerun_unreadable": unreadable,
         "cells_rerun_stale_format": stale,
         "result_format": cells_lib.RESULT_FORMAT,
