@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+from collections import Counter
 from collections.abc import Iterable
 
 from alpmbd import methods as methods_lib
@@ -106,7 +107,7 @@ def paired_differences(config: Table1Config, cells: dict, task: str, level: floa
 
 
 NOT_RECORDED = "not recorded"
-"""The :func:`code_revisions` label of a cell record without ``code_revision`` (written before records held it)."""
+"""The label of a cell record without ``code_revision`` or ``machine`` (written before records held them)."""
 
 
 def revision_label(revision: dict | None) -> str:
@@ -134,10 +135,7 @@ def machine_label(machine: dict | None) -> str:
 
 def _count(labels: Iterable[str]) -> dict[str, int]:
     """``{label: occurrences}``, most first, ties by label."""
-    counts: dict[str, int] = {}
-    for label in labels:
-        counts[label] = counts.get(label, 0) + 1
-    return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+    return dict(sorted(Counter(labels).items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 def code_revisions(cells: dict) -> dict[str, int]:
@@ -264,8 +262,8 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
             "",
             f"Cells in this table: {meta['cells_wall_s']:.0f} s of solve and compile time summed over the finished "
             f"cells (each cell's own measurement, whichever run made it); "
-            f"{len(meta.get('cells_missing', []))} cells missing. Assembled on: {machine.get('cpu', 'unknown CPU')}, "
-            f"{machine.get('logical_cores', '?')} logical cores, {machine.get('os', 'unknown OS')}.",
+            f"{len(meta.get('cells_missing', []))} cells missing. Assembled on: {machine_label(machine)}, "
+            f"{machine.get('os', 'unknown OS')}.",
         ]
         if meta.get("cells_machines"):
             lines[-1] += f" Machines that solved them: {_fmt_counts(meta['cells_machines'])}."
