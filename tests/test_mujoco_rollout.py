@@ -246,7 +246,11 @@ def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path
     assert (report["cells_run"], report["cells_reused"], report["cells_missing"]) == (0, 2, [["halfcheetah", "lp", 2]])
     assert report["rows"]["halfcheetah"]["methods"]["lp"]["per_seed"] == per_seed
     recorded = [json.loads(table1.cell_path(records, "halfcheetah", "lp", s).read_text()) for s in (0, 1)]
-    assert report["cells_wall_s"] == pytest.approx(sum(c["solve_s"] + c["compile_s"] for c in recorded))
+    # seed 1 reused seed 0's compiled solve (same runner): its compile_s is recorded, but only a cell that
+    # paid for the compile counts it (seed 0 here, or neither if an earlier test compiled it)
+    assert not recorded[1]["compiled_in_this_cell"] and recorded[1]["compile_s"] > 0
+    paid = recorded[0]["compile_s"] if recorded[0]["compiled_in_this_cell"] else 0.0
+    assert report["cells_wall_s"] == pytest.approx(recorded[0]["solve_s"] + recorded[1]["solve_s"] + paid)
     md = (tmp_path / "d" / "table1.md").read_text()
     assert "(2/3 seeds)" in md and "1 cells missing" in md and report["machine"]["logical_cores"] == os.cpu_count()
     assert not (tmp_path / "d" / "cells").exists() and not table1.cell_path(records, "halfcheetah", "lp", 2).exists()

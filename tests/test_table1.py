@@ -433,3 +433,14 @@ def test_the_table_counts_the_cells_each_code_revision_and_machine_solved():
     )
     plain = table1.format_markdown(config, table1.assemble(config, cells), _meta())
     assert "Code revisions" not in plain and "Machines that" not in plain
+
+
+def test_cell_seconds_count_a_compile_shared_by_seeds_once():
+    """A process compiles a task and method once; each of its cells records that ``compile_s``, one paid it."""
+    cells = {
+        ("hopper", "lp", 0): {"solve_s": 2.0, "compile_s": 5.0, "compiled_in_this_cell": True},
+        ("hopper", "lp", 1): {"solve_s": 3.0, "compile_s": 5.0, "compiled_in_this_cell": False},
+        ("hopper", "cem", 0): {"solve_s": 1.0, "compile_s": 0.5},  # a record without the flag counts its compile
+    }
+    assert report.cells_seconds(cells) == pytest.approx(11.5)
+    assert report.cells_seconds({}) == 0.0

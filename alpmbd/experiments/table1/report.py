@@ -147,6 +147,18 @@ def code_revisions(cells: dict) -> dict[str, int]:
     return _count(revision_label(r.get("code_revision")) for r in cells.values())
 
 
+def cells_seconds(cells: dict) -> float:
+    """Seconds of solving and compiling summed over cell records ``{(task, method, seed): record}``.
+
+    A process compiles each task and method once, and each of its cells records that compile's
+    ``compile_s``; only the cell that paid for it (``compiled_in_this_cell``; records without the
+    flag count it) adds it, so a compile shared by five seeds is counted once, not five times.
+    """
+    return float(
+        sum(r["solve_s"] + (r["compile_s"] if r.get("compiled_in_this_cell", True) else 0.0) for r in cells.values())
+    )
+
+
 def cell_machines(cells: dict) -> dict[str, int]:
     """``{machine label: number of cells}`` (:func:`machine_label`) over cell records, most cells first.
 

@@ -22,6 +22,7 @@ from alpmbd.experiments.table1.paper import paper_record
 from alpmbd.experiments.table1.report import (
     assemble,
     cell_machines,
+    cells_seconds,
     code_revisions,
     format_markdown,
     method_labels,
@@ -120,7 +121,7 @@ def run(
         "cells_run": 0 if report_only else len(todo),
         "cells_reused": total - len(todo),
         "cells_missing": missing,
-        "cells_wall_s": sum(r["solve_s"] + r["compile_s"] for r in cells.values()),
+        "cells_wall_s": cells_seconds(cells),
         "cells_code_revisions": code_revisions(cells),
         "cells_machines": cell_machines(cells),
         "cells_rerun_unreadable": unreadable,
