@@ -43,6 +43,9 @@ class Runner:
         self._solvers: dict = {}
         self._resets: dict = {}
         self._rollouts: dict = {}
+        # what every cell of this runner records of its origin: the code this process loaded (not in the
+        # cell key, so a resume reuses cells of older code) and whose cores its timings are
+        self._origin = {"code_revision": provenance.code_revision(), "machine": provenance.machine()}
 
     @property
     def num_devices(self) -> int:
@@ -184,8 +187,7 @@ class Runner:
             "platform": self.platform,
             "threads": task.engine.threads if task.backend == "mujoco" else None,
             "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
-            "code_revision": provenance.code_revision(),  # not in the key: a resume reuses cells of older code
-            "machine": provenance.machine(),  # whose cores the timings are
+            **self._origin,
         }
 
 
