@@ -65,6 +65,9 @@ class StepInfo(NamedTuple):
       best_reward: best sampled (planning) reward.
       mean_reward: mean sampled reward at the last level.
       plan_reward: planning reward of the returned plan.
+      extra_T: noise levels of the :class:`Guard`'s fallback solve (0 when it did not fire);
+        the step's compute is ``T + extra_T``.
+      fallback: the fallback's plan was applied (it fired and planned better).
     """
 
     T: Array
@@ -72,6 +75,82 @@ class StepInfo(NamedTuple):
     best_reward: Array
     mean_reward: Array
     plan_reward: Array
+    extra_T: Array
+    fallback: Array
+
+
+@dataclasses.dataclass(frozen=True)
+class Guard:
+    """A safety net for a scheduler's solve: a fixed, robust fallback schedule.
+
+    When the planning reward of the scheduler's plan is below ``threshold`` (or not
+    finite), the step solves again from the same warm start with ``T`` levels of
+    ``schedule`` and a fresh key, and applies whichever of the two plans has the higher
+    planning reward. For the vehicle task a plan predicting one collision step costs
+    ``w_col = 100``, so a threshold near ``-100`` fires when the plan predicts a collision.
+    The fallback's levels count in the step's compute (:attr:`StepInfo.extra_T`).
+
+    Attributes:
+      threshold: planning reward (the task's units) below which the fallback fires; finite.
+      T: noise levels of the fallback solve, >= 2.
+      schedule: its schedule (e.g. ``LPSchedule(0.3)``).
+    """
+
+    threshold: float
+    T: int
+    schedule: schedules_lib.Schedule
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.threshold):
+            raise validation.InputError(f"the guard's threshold must be a finite reward, got {self.threshold!r}.")
+        validation.check_int_at_least("the guard's T", self.T, 2)
+        self.schedule.validate()
+
+    def describe(self) -> dict:
+        """JSON-able: threshold, ``T``, schedule kind and parameters."""
+        params = {k: float(v) for k, v in dataclasses.asdict(self.schedule).items()}
+        return {"threshold": float(self.threshold), "T": int(self.T), "schedule": self.schedule.name, **params}
+
+
+GUARD_KEY = 0x6A7D
+"""Folded into a step's solve key for the guard's fallback solve."""
+
+
+def guard_step(
+    task: MPCTask,
+    config: MPCConfig,
+    guard: Guard,
+    key: Array,
+    state: Any,
+    plan: Array,
+    full: Array,
+    info: StepInfo,
+) -> tuple[Array, Array, StepInfo]:
+    """Apply ``guard`` to a solved step (``full`` ``(H, nu)`` and its ``info``, from ``plan`` with ``key``). Pure.
+
+    Returns ``(u (nu,), plan (H, nu), info)``: the scheduler's plan, or the fallback's when
+    it fired and planned better; ``info`` then carries the applied plan's reward,
+    ``extra_T = guard.T`` and ``fallback``. A step where it does not fire runs no fallback
+    solve (``lax.cond``); under ``vmap`` both branches run, but the fallback's sampler loop runs
+    ``guard.T - 1`` levels only for the episodes where it fired (one level for the others), so a
+    batch pays for the fallback only at steps where some episode needs it.
+    """
+
+    fire = ~(info.plan_reward >= guard.threshold)
+
+    def fallback(_):
+        k = jax.random.fold_in(key, GUARD_KEY)
+        T = jnp.where(fire, jnp.int32(guard.T), jnp.int32(2))  # guard.T whenever this branch is taken alone
+        _, g_full, g_info = plan_step(task, config, k, state, plan, T, guard.schedule)
+        better = g_info.plan_reward > info.plan_reward
+        return jnp.where(better, g_full, full), jnp.where(better, g_info.plan_reward, info.plan_reward), better
+
+    def keep(_):
+        return full, info.plan_reward, jnp.bool_(False)
+
+    full, reward, used = jax.lax.cond(fire, fallback, keep, None)
+    extra = jnp.where(fire, jnp.int32(guard.T), jnp.int32(0))
+    return full[0], full, info._replace(plan_reward=reward, extra_T=extra, fallback=used)
 
 
 def step_compiler_options() -> dict:
@@ -121,6 +200,8 @@ def plan_step(
         best_reward=result.info.best_reward,
         mean_reward=result.info.mean_reward,
         plan_reward=result.info.final_reward,
+        extra_T=jnp.int32(0),
+        fallback=jnp.bool_(False),
     )
     return result.mean[0], result.mean, info
 
@@ -149,10 +230,12 @@ def _drive(
     key: Array,
     state0: Any,
     num_steps: int,
-    choose: Callable[[Any, Array], tuple[Array | int, schedules_lib.Schedule]],
+    choose: Callable[[Any, Array], tuple[Array | int, schedules_lib.Schedule]] | None,
     split_keys: bool,
+    guard: Guard | None = None,
+    plan_fn: Callable | None = None,
 ) -> EpisodeResult:
-    """The episode loop of :func:`run_episode` and :func:`run_scheduled_episode`.
+    """The episode loop of :func:`run_episode`, :func:`run_scheduled_episode` and :func:`run_planned_episode`.
 
     A ``lax.while_loop`` that stops when the episode is done or after ``num_steps`` steps,
     writing each step into buffers of ``num_steps`` rows; the rows after the end then hold
@@ -169,9 +252,15 @@ def _drive(
 
     def solve(state, plan, t):
         k_choose, k_solve = keys(t)
+        if plan_fn is not None:
+            u, full, info = plan_fn(state, plan, k_choose, k_solve)
+            new_state, metrics = task.step(state, u)
+            return new_state, shift_plan(full), u, metrics, info
         T, schedule = choose(state, k_choose)
         T = jnp.asarray(T, jnp.int32)
         u, full, info = plan_step(task, config, k_solve, state, plan, T, schedule)
+        if guard is not None:
+            u, full, info = guard_step(task, config, guard, k_solve, state, plan, full, info)
         new_state, metrics = task.step(state, u)
         return new_state, shift_plan(full), u, metrics, info
 
@@ -204,9 +293,12 @@ def _drive(
     metrics = jax.tree_util.tree_map(lambda b: after(b, jnp.zeros((), b.dtype)), metrics)
 
     def idle_info(t):  # what an idle step reports: the choice at the final state, no solve
+        if choose is None:
+            nan = jnp.float32(jnp.nan)
+            return StepInfo(jnp.int32(0), nan, nan, nan, nan, jnp.int32(0), jnp.bool_(False))
         T, schedule = choose(final, keys(t)[0])
         T = jnp.asarray(T, jnp.int32)
-        return StepInfo(T, top_std(schedule, T), *(jnp.float32(jnp.nan),) * 3)
+        return StepInfo(T, top_std(schedule, T), *(jnp.float32(jnp.nan),) * 3, jnp.int32(0), jnp.bool_(False))
 
     idle = jax.vmap(idle_info)(steps)
     info = jax.tree_util.tree_map(lambda b, f: after(b, f.astype(b.dtype)), info, idle)
@@ -240,6 +332,7 @@ def run_scheduled_episode(
     state0: Any,
     num_steps: int,
     choose: Callable[[Any, Array], tuple[Array | int, schedules_lib.Schedule]],
+    guard: Guard | None = None,
 ) -> EpisodeResult:
     """Like :func:`run_episode`, but ``(T, schedule) = choose(state, key)`` is picked at every step. Pure.
 
@@ -260,8 +353,26 @@ def run_scheduled_episode(
       state0: the initial state.
       num_steps: most steps (static), >= 1.
       choose: ``choose(state, key) -> (T, schedule)``, traceable.
+      guard: an optional :class:`Guard` applied after every solve (:func:`guard_step`).
     """
-    return _drive(task, config, key, state0, num_steps, choose, split_keys=True)
+    return _drive(task, config, key, state0, num_steps, choose, split_keys=True, guard=guard)
+
+
+def run_planned_episode(
+    task: MPCTask,
+    config: MPCConfig,
+    key: Array,
+    state0: Any,
+    num_steps: int,
+    plan_fn: Callable[[Any, Array, Array, Array], tuple[Array, Array, StepInfo]],
+) -> EpisodeResult:
+    """Like :func:`run_scheduled_episode`, but each step is ``plan_fn(state, plan, k_choose, k_solve) ->
+    (u, full plan (H, nu), StepInfo)``: a planner of its own (an oracle, best-of-K solves). Pure.
+
+    The keys are those of :func:`run_scheduled_episode`; rows after the episode ends report
+    ``T = 0`` and NaN rewards.
+    """
+    return _drive(task, config, key, state0, num_steps, None, split_keys=True, plan_fn=plan_fn)
 
 
 class Controller:

@@ -35,6 +35,33 @@ def code_revision() -> dict:
     return {"commit": sha or None, "dirty": bool(status.strip())}
 
 
+def portable_path(path: str | Path) -> str:
+    """``path`` as a result records it: relative to the folder holding the ``alpmbd`` package (a
+    checkout's root, so ``alpmbd/policies/alp-tracks``) or else to the working directory when it
+    lies under one of them, else as given. A committed result then names no machine's folders."""
+    p = Path(path)
+    if not p.is_absolute():
+        return p.as_posix()
+    resolved = p.resolve()
+    for root in (Path(__file__).resolve().parent.parent, Path.cwd().resolve()):
+        try:
+            return resolved.relative_to(root).as_posix()
+        except ValueError:
+            continue
+    return p.as_posix()
+
+
+def portable_paths(payload):
+    """``payload`` (JSON-like) with every string naming an existing absolute path made :func:`portable_path`."""
+    if isinstance(payload, dict):
+        return {k: portable_paths(v) for k, v in payload.items()}
+    if isinstance(payload, list | tuple):
+        return [portable_paths(v) for v in payload]
+    if isinstance(payload, str) and payload.startswith("/") and Path(payload).exists():
+        return portable_path(payload)
+    return payload
+
+
 def library_versions() -> dict:
     """``{package: version}`` of the installed :data:`PACKAGES` plus ``python``."""
     versions = {"python": platform.python_version()}

@@ -12,7 +12,7 @@ Prints one JSON object with
   one compiled call, the policy's action fixed to ``T = 17, sigma_max = 1.8`` so that only
   the overhead differs), and the overhead as a fraction of the LP-MBD step.
 
-* the wall time of ``alpmbd evaluate``'s batched episodes on the 50 held-out test tracks
+* the wall time of ``alpmbd evaluate``'s batched episodes on the 50 validation tracks
   (LP-MBD ``T = 17, sigma_max = 0.3``, one seed per track; compile, episodes and the
   latency timing separately), unless ``--no-evaluate``.
 
@@ -57,7 +57,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=6, help="timed PPO iterations (after 1 compile call)")
     parser.add_argument("--repeats", type=int, default=200, help="timed control steps")
-    parser.add_argument("--no-evaluate", action="store_true", help="skip timing the test-set evaluation")
+    parser.add_argument("--no-evaluate", action="store_true", help="skip timing the validation-set evaluation")
     args = parser.parse_args()
 
     config = ts.TrainConfig()
@@ -103,7 +103,7 @@ def main() -> None:
         from alpmbd.experiments import evaluate
         from alpmbd.tasks import track_gen
 
-        tracks = track_gen.test_tracks()
+        tracks = track_gen.validation_tracks()  # never a sealed set
         scheduler = evaluate.fixed_scheduler("lp", 17, {"sigma_max": 0.3})
         result = evaluate.evaluate_episodes(tracks, scheduler, seeds=1)
         evaluation = {

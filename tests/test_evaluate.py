@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import cli, mpc, validation
+from alpmbd import cli, mpc, schedules, validation
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.policy_io import save_policy
 from alpmbd.adaptive.spaces import ALPSpace
@@ -38,6 +38,8 @@ FIELDS = {
     "mean_T",
     "mean_sigma_max",
     "ms_per_step",
+    "guard_fire_rate",
+    "fallback_rate",
 }
 
 ROAD = tracks.Track(
@@ -75,8 +77,8 @@ def pair(track_files):
 def test_track_groups_resolve_to_the_named_generated_tracks():
     track_list, groups = evaluate.resolve_tracks("val,gen-10003,s")
     assert [t.name for t in track_list] == [f"gen-{s}" for s in track_gen.VALIDATION_SEEDS] + ["gen-10003", "s"]
-    assert groups == ("val",) * 20 + ("gen-10003", "s")
-    assert track_list[20] == track_gen.track_from_seed(10_003)
+    assert groups == ("val",) * 50 + ("gen-10003", "s")
+    assert track_list[50] == track_gen.track_from_seed(10_003)
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +125,13 @@ def test_a_road_blocked_across_its_width_runs_and_reports_collisions(pair):
     assert payload["groups"][next(g for g in payload["groups"] if g.endswith("blocked.json"))]["collision_rate"] == 1.0
     assert payload["summary"]["collision_rate"] >= 0.5 and payload["summary"]["episodes"] == 4
     reward = payload["summary"]["reward"]
-    assert reward["low"] <= reward["mean"] <= reward["high"] and reward["n"] == 4
+    # two seeds per track: a track's episodes are averaged first, the interval is over the 2 tracks
+    assert reward["low"] <= reward["mean"] <= reward["high"] and reward["n"] == 2
+    assert payload["summary"]["reward_unit"] == "track"
+    by_track = [np.mean([r["reward"] for r in result["episodes"] if r["track_index"] == i]) for i in (0, 1)]
+    assert reward["mean"] == pytest.approx(np.mean(by_track))
+    worst = min(result["episodes"], key=lambda r: r["reward"])
+    assert payload["summary"]["worst_reward"] == worst["reward"] == payload["summary"]["tail_mean_reward"]
 
 
 def test_cli_evaluate_writes_the_records_the_api_gives(track_files, pair, tmp_path, capsys):
@@ -178,6 +186,47 @@ def test_policy_path_chooses_T_in_range_with_a_measured_latency_per_T(track_file
     assert min(r["median_ms"] for r in latency.values()) <= min(r["ms_per_step"] for r in records)
 
 
+@pytest.mark.parametrize("guarded", [False, True])
+def test_the_policy_path_drives_the_episodes_of_the_per_step_adaptive_controller(policy_dir, guarded):
+    from alpmbd.adaptive import AdaptiveController
+
+    guard = mpc.Guard(0.0, 3, schedules.LPSchedule(0.8)) if guarded else None  # fires at every step
+    scheduler = evaluate.policy_scheduler(policy_dir, num_samples=8, temperature=0.1, guard=guard)
+    result = evaluate.evaluate_episodes([ROAD], scheduler, seeds=1, seed=4, horizon=8)
+    (record,) = result["episodes"]
+    task = vehicle.make_task(ROAD, observation="paper")
+    config = mpc.MPCConfig(horizon=8, sampler=scheduler.sampler)
+    ctrl = AdaptiveController(task, config, scheduler.policy, scheduler.params, guard=guard)
+    key = jax.random.fold_in(jax.random.key(4), 0)
+    state, plan = task.reset(), ctrl.initial_plan()
+    total, compute, fired = 0.0, [], []
+    while not bool(state.done):
+        u, plan, info = ctrl(jax.random.fold_in(key, int(state.t)), state, plan)
+        state, metrics = task.step(state, u)
+        total += float(metrics.reward)
+        compute.append(int(info.T) + int(info.extra_T))
+        fired.append(int(info.extra_T) > 0)
+    # the same episode: the same steps and compute; the reward to float32 rounding of two compiled programs
+    # (the batched one under vmap, the per-step one with the step's XLA options), carried along the trajectory
+    assert record["steps"] == len(compute) and record["reward"] == pytest.approx(total, rel=1e-4)
+    assert record["mean_T"] == pytest.approx(np.mean(compute)) and record["guard_fire_rate"] == np.mean(fired)
+    if guarded:  # every planning reward is below 0: the fallback runs at every step and is counted
+        assert record["guard_fire_rate"] == 1.0 and 0 < record["fallback_rate"] <= 1.0
+        assert all(c >= 2 + 3 for c in compute)
+
+
+def test_a_policy_whose_network_does_not_fit_its_observation_is_refused(tmp_path):
+    folder = tmp_path / "mismatch"
+    task = vehicle.make_task(ROAD, observation="preview")  # a 13-input network ...
+    policy = SchedulerPolicy(ALPSpace(T_min=2, T_max=4), PolicyConfig.for_task(task, hidden=(8,)))
+    meta = {"seed": 0, "observation": "paper"}  # ... recorded as reading the 5 paper inputs
+    save_policy(folder, policy, policy.init(jax.random.key(0)), meta)
+    with pytest.raises(validation.InputError, match="has a network for 13 inputs, but its recorded observation"):
+        evaluate.policy_scheduler(folder)
+    assert cli.main(["evaluate", "--policy", str(folder), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    assert not (tmp_path / "o").exists()
+
+
 def test_observation_differing_from_the_policys_is_an_error_naming_both(track_files, policy_dir, tmp_path):
     config = evaluate.EvaluateConfig(policy=str(policy_dir), observation="preview", tracks=track_files, **SIZES)
     with pytest.raises(validation.InputError, match="--observation preview differs from the observation 'paper'"):
@@ -200,21 +249,27 @@ def bad_track_file(tmp_path) -> str:
     [
         (
             ["evaluate", "--method", "lp", "--tracks", "moon"],
-            "tracks must be test, val, s, oval, eight, gen-<seed> or a path ending",
+            "tracks must be val, dev, test, ood, s, oval, eight, gen-<seed> or a path ending",
         ),
         (["evaluate", "--method", "lp", "--tracks", "BAD"], "field 'start' is missing"),
         (["evaluate", "--method", "lp", "--tracks", "s,no/such.json"], "does not exist"),
         (["evaluate", "--method", "lp", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
-        (["evaluate", "--method", "lp", "--policy", "POLICY"], "exactly one of --policy DIR and --method"),
+        (["evaluate", "--method", "lp", "--policy", "POLICY"], "exactly one of --policy DIR, --method"),
         (["evaluate", "--tracks", "s"], "got neither."),
         (["evaluate", "--policy", "no/such/policy"], "policy folder no/such/policy does not exist"),
         (["evaluate", "--policy", "POLICY", "--observation", "preview"], "differs from the observation 'paper'"),
         (["evaluate", "--policy", "POLICY", "--T", "5"], "apply to --method, not --policy"),
+        (["evaluate", "--method", "lp", "--guard"], "--guard applies to --policy, not to --method or --oracle."),
+        (["evaluate", "--policy", "POLICY", "--best-of", "3"], "--best-of applies to --method, not to --policy"),
+        (["evaluate", "--method", "lp", "--best-of", "1"], "best-of k must be an integer >= 2, got 1."),
+        (["evaluate", "--method", "lp", "--oracle"], "exactly one of --policy DIR, --method"),
+        (["evaluate", "--oracle", "--oracle-tolerance", "1.5"], "the oracle's tolerance must lie in [0, 1), got 1.5."),
+        (["evaluate", "--policy", "POLICY", "--guard", "--guard-T", "1"], "the guard's T must be an integer >= 2"),
         (["evaluate", "--method", "vp", "--sigma-max", "1"], "--sigma-max applies to --method lp, not vp."),
         (["evaluate", "--method", "lp", "--sigma-max", "-1"], "sigma_max must be finite and > 0, got -1."),
         (["evaluate", "--method", "lp", "--temperature", "0"], "temperature must be finite and > 0, got 0."),
         (["sweep", "--temperature", "-1"], "temperature must be finite and > 0, got -1."),
-        (["sweep", "--tracks", "moon"], "tracks must be test, val, s, oval, eight"),
+        (["sweep", "--tracks", "moon"], "tracks must be val, dev, test, ood, s, oval, eight"),
         (["sweep", "--seeds", "0"], "seeds must be an integer >= 1, got 0."),
         (["sweep", "--tracks", "s", "--policies", "no/such/dir"], "is neither an alpmbd evaluate folder"),
     ],
@@ -287,7 +342,10 @@ def test_sweep_resumes_finished_points_and_writes_the_front(track_files, policy_
     assert set(payload["pareto"]["T"]) <= set(names) and "vp-T5" in payload["pareto"]["T"]
     assert (out / "pareto.png").stat().st_size > 10_000
     md = (out / "pareto.md").read_text()
-    assert md.count("| lp-sigma") == 4 and "## Pareto front: reward against mean T per step" in md
+    table, rest = md.split("## Pareto front: reward against mean T per step")
+    assert table.count("| lp-sigma") == 4  # the points table: one row per LP point
+    risk_table = rest.split("### Risk of alp0-alp-tiny against every fixed schedule")[1]
+    assert risk_table.count("| lp-sigma") == 4 and risk_table.count("| vp-T") == 2  # ALP against every fixed point
     assert json.loads((out / "sweep.json").read_text())["points"][0]["summary"]["episodes"] == 2
 
     mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()}
@@ -317,13 +375,13 @@ def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track
                 "temperature": vehicle.TEMPERATURE,
             },
         ),
-        ("episodes.json", {"method": "ALP-MBD", "episodes": _fake_evaluate([])([ROAD], None)["episodes"]}),
+        ("episodes.json", {"method": "ALP-MBD", "episodes": _fake_evaluate([])([ROAD, BLOCKED], None)["episodes"]}),
         (
             "summary.json",
             {
                 "method": "ALP-MBD",
                 "scheduler": {"kind": "policy", "path": "p/alp-s", "seed": 3},
-                "summary": evaluate.summarize(_fake_evaluate([])([ROAD], None)["episodes"]),
+                "summary": evaluate.summarize(_fake_evaluate([])([ROAD, BLOCKED], None)["episodes"]),
                 "latency_ms": {},
                 "wall_s": {},
             },
@@ -341,6 +399,11 @@ def test_sweep_places_an_evaluate_folder_and_refuses_one_on_other_episodes(track
     with pytest.raises(validation.InputError, match="has num_samples=8, the sweep num_samples=16"):
         sweep.run(other, tmp_path / "s2", progress=False)
     assert not (tmp_path / "s2").exists()
+    fewer = json.loads((folder / "summary.json").read_text())
+    fewer["summary"]["episodes"] = 1  # e.g. made on an earlier, smaller set of the same name
+    (folder / "summary.json").write_text(json.dumps(fewer))
+    with pytest.raises(validation.InputError, match="has 1 episodes, the sweep 2; evaluate it on the sweep's"):
+        sweep.run(config, tmp_path / "s3", progress=False)
 
 
 def test_sweep_retime_remeasures_every_grid_point_and_rewrites_its_ms_per_step(track_files, tmp_path, monkeypatch):
@@ -364,3 +427,31 @@ def test_sweep_retime_remeasures_every_grid_point_and_rewrites_its_ms_per_step(t
     assert after["summary"]["reward"] == before["summary"]["reward"]  # only the timing changes
     row = next(r for r in payload["points"] if r["name"] == "lp-sigma0.5-T3")
     assert row["summary"]["mean_ms_per_step"] == 103.0
+
+
+def test_sweep_end_to_end_on_two_tracks_and_two_points(track_files, policy_dir, tmp_path, monkeypatch):
+    grid = sweep.Grid(lp_sigmas=(1.0,), lp_Ts=(3,), vp_Ts=(3,), baselines=())
+    monkeypatch.setattr(sweep, "QUICK_GRID", grid)
+    evaluated = evaluate.run(
+        evaluate.EvaluateConfig(policy=str(policy_dir), tracks=track_files, batch=2, **SIZES),
+        tmp_path / "eval-alp",
+        progress=False,
+    )
+    config = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(tmp_path / "eval-alp"),), **SIZES)
+    payload = sweep.run(config, tmp_path / "sweep", progress=False)
+    assert [p["name"] for p in payload["points"]] == ["lp-sigma1-T3", "vp-T3", "alp0-eval-alp"]
+    lp = json.loads((tmp_path / "sweep" / "points" / "lp-sigma1-T3.json").read_text())
+    assert len(lp["episodes"]) == 2 and lp["summary"]["mean_T"] == 3.0
+    assert set(lp["code_revision"]) == {"commit", "dirty"}
+    # the same episodes as alpmbd evaluate gives for that schedule
+    alone = evaluate.evaluate_episodes(
+        evaluate.resolve_tracks(track_files)[0], evaluate.fixed_scheduler("lp", 3, {"sigma_max": 1.0}, 8), horizon=8
+    )
+    assert [e["reward"] for e in lp["episodes"]] == [e["reward"] for e in alone["episodes"]]
+    (alp,) = payload["target"]["policies"]
+    assert alp["reward"] == evaluated["summary"]["reward"] and len(alp["all_compared"]) == 2
+    blocked = [e for e in lp["episodes"] if e["track"] == "blocked"]
+    assert blocked[0]["collision_steps"] > 0  # both collide on the blocked road: not "only ALP"
+    assert all(c["a_collides_only"] == 0 for c in alp["all_compared"])
+    md = (tmp_path / "sweep" / "pareto.md").read_text()
+    assert "### Risk of alp0-eval-alp against every fixed schedule" in md

@@ -82,6 +82,35 @@ def test_table2_markdown_renders_our_numbers_then_the_paper_block_verbatim():
     assert "minus LP-MBD" not in ours
 
 
+def test_table2_markdown_lists_the_risk_against_each_fixed_row():
+    from alpmbd.experiments import common, risk
+
+    def seeds(rewards, collisions):
+        return {"per_seed": [{"episode_reward": r, "collisions": c} for r, c in zip(rewards, collisions, strict=True)]}
+
+    alp, vp = seeds([-30.0, -636.0, -31.0], [0, 6, 0]), seeds([-33.0, -47.0, -35.0], [0, 0, 0])
+    c = table2._paired_risk(alp, vp)
+    assert c["difference"] == common.t_interval([3.0, -589.0, 4.0]) and c["unit"] == "episode"  # seeds: the samples
+    assert (
+        c["difference"]
+        == risk.compare(table2._episode_records(alp), table2._episode_records(vp), by_track=False)["difference"]
+    )
+    assert c["worst"] == {"difference": -589.0, "track_index": 0, "seed": 1} and c["a_collides_only"] == 1
+    payload = {
+        "config": {"track": "s", "seeds": 3, "num_samples": 100, "horizon": 50},
+        "rows": [
+            _row("VP-MBD", {"mean": 17.0, "std": 0.0}, None, {"mean": -38.3, "std": 6.0}, 4.0, 0),
+            _row(
+                "ALP-MBD", {"mean": 12.0, "std": 3.0}, {"mean": 0.2, "std": 0.1}, {"mean": -232.3, "std": 285.0}, 4, 6
+            ),
+        ],
+        "adaptive_against_fixed": {"VP-MBD": c},
+    }
+    md = table2.to_markdown(payload)
+    assert "ALP-MBD against each fixed row, seed by seed" in md and "episodes only ALP-MBD collides" in md
+    assert "| VP-MBD | -194.00 [" in md and "| -589.00 (track 0, seed 1) | -589.00 | 1 | 0 |" in md
+
+
 def test_shipped_policy_is_an_alp_policy_made_by_the_committed_config():
     policy, params, meta = load_policy(table2.SHIPPED_POLICY, expect_kind="alp")
     config = ts.TrainConfig.from_dict(meta["train_config"])
@@ -116,10 +145,13 @@ def test_table2_and_generalization_write_their_files(tmp_path):
         assert r["episode_reward"]["mean"] is not None and r["collisions"] == 0 and r["reached_goal"] == 1
         assert r["runtime_ms"] > 0
     alp = payload["rows"][2]
-    for fixed in payload["rows"][:2]:  # one seed: the difference is that seed's, its interval a point
-        d = payload["adaptive_minus_fixed"][fixed["method"]]
-        assert d["n"] == 1 and d["mean"] == d["low"] == d["high"]
+    for fixed in payload["rows"][:2]:  # one seed: the difference is that seed's, with no interval
+        c = payload["adaptive_against_fixed"][fixed["method"]]
+        d = c["difference"]
+        assert d["n"] == 1 and d["low"] is None and d["high"] is None
         assert d["mean"] == pytest.approx(alp["episode_reward"]["mean"] - fixed["episode_reward"]["mean"])
+        assert c["worst"]["difference"] == pytest.approx(d["mean"]) and c["a_collides_only"] == 0
+        assert fixed["risk"]["worst"] == fixed["episode_reward"]["mean"]
     assert alp["T"]["std"] > 0, "the scheduler should change T along the track"
     assert alp["compiles"] == 1
     md = (tmp_path / "t2" / "table2.md").read_text()

@@ -143,7 +143,7 @@ def test_same_key_same_track_and_raw_keys_work():
 
 
 def test_test_seeds_are_held_out():
-    assert len(set(track_gen.TEST_SEEDS)) == 50
+    assert len(set(track_gen.TEST_SEEDS)) == 100
     low, high = track_gen.TRAINING_SEED_RANGE
     assert not set(track_gen.TEST_SEEDS) & set(range(low, high))
     seeds = [track_gen.training_seed(k) for k in map(jax.random.key, range(100))]
@@ -162,7 +162,7 @@ def test_test_seeds_are_held_out():
 def test_validation_seeds_are_disjoint_from_training_and_test():
     low, high = track_gen.TRAINING_SEED_RANGE
     val = set(track_gen.VALIDATION_SEEDS)
-    assert len(val) == 20 and not val & set(track_gen.TEST_SEEDS) and not val & set(range(low, high))
+    assert len(val) == 50 and not val & set(track_gen.TEST_SEEDS) and not val & set(range(low, high))
     tracks = track_gen.validation_tracks()
     assert [t.name for t in tracks] == [f"gen-{s}" for s in track_gen.VALIDATION_SEEDS]
     test_shapes = {dataclasses.replace(t, name="") for t in track_gen.test_tracks()}

@@ -36,7 +36,8 @@ class AdaptiveStepInfo(NamedTuple):
       params: ``(D,)`` the applied continuous parameters (ALP: ``[sigma_max]``; AVP:
         ``[beta0, beta1]``).
       num_clipped: components of the chosen action that were clipped into range.
-      best_reward, mean_reward, plan_reward: as in :class:`alpmbd.mpc.StepInfo`.
+      best_reward, mean_reward, plan_reward, extra_T, fallback: as in :class:`alpmbd.mpc.StepInfo`
+        (``extra_T`` and ``fallback`` say whether a :class:`~alpmbd.mpc.Guard` fired and was applied).
     """
 
     T: Array
@@ -46,6 +47,8 @@ class AdaptiveStepInfo(NamedTuple):
     best_reward: Array
     mean_reward: Array
     plan_reward: Array
+    extra_T: Array
+    fallback: Array
 
 
 def choose_schedule(policy: SchedulerPolicy, params: Any, obs: Array, key: Array, deterministic: bool):
@@ -66,14 +69,18 @@ def adaptive_step(
     state: Any,
     plan: Array,
     deterministic: bool = True,
+    guard: mpc.Guard | None = None,
 ) -> tuple[Array, Array, AdaptiveStepInfo]:
-    """One ALP/AVP control step from a warm start ``plan`` ``(H, nu)``. Pure.
+    """One ALP/AVP control step from a warm start ``plan`` ``(H, nu)``, with an optional
+    :class:`~alpmbd.mpc.Guard` (:func:`alpmbd.mpc.guard_step`). Pure.
 
     Returns ``(u (nu,), next warm-start plan (H, nu) already shifted, info)``.
     """
     k_policy, k_solve = jax.random.split(key)
     T, schedule, applied, clipped = choose_schedule(policy, params, task.observation(state), k_policy, deterministic)
     u, full, info = mpc.plan_step(task, config, k_solve, state, plan, T, schedule)
+    if guard is not None:
+        u, full, info = mpc.guard_step(task, config, guard, k_solve, state, plan, full, info)
     return u, mpc.shift_plan(full), AdaptiveStepInfo(T, info.sigma_max, applied, clipped, *info[2:])
 
 
@@ -87,6 +94,7 @@ class AdaptiveController:
       policy: the scheduler policy.
       params: its parameters.
       deterministic: use the most likely action (default) instead of sampling one.
+      guard: an optional :class:`~alpmbd.mpc.Guard`: a fixed fallback solve when the plan looks bad.
     """
 
     def __init__(
@@ -96,14 +104,15 @@ class AdaptiveController:
         policy: SchedulerPolicy,
         params: Any,
         deterministic: bool = True,
+        guard: mpc.Guard | None = None,
     ) -> None:
         self.task, self.config, self.policy, self.params = task, config, policy, params
-        self.deterministic = deterministic
+        self.deterministic, self.guard = deterministic, guard
         self.trace_count = 0
 
         def step(params, key, state, plan):
             self.trace_count += 1
-            return adaptive_step(task, config, policy, params, key, state, plan, deterministic)
+            return adaptive_step(task, config, policy, params, key, state, plan, deterministic, guard)
 
         def forward(params, key, state):
             return choose_schedule(policy, params, task.observation(state), key, deterministic)

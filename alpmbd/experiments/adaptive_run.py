@@ -60,9 +60,11 @@ def correlation(a: np.ndarray, b: np.ndarray) -> float | None:
 
 
 def plot_choices(track: tracks_lib.Track, episode: dict, path, title: str) -> None:
-    """Two panels: the driven trajectory coloured by the chosen ``T`` and by ``sigma_max``."""
+    """Two panels: the driven trajectory coloured by the chosen ``T`` and by ``sigma_max``; ``title`` above both."""
+    import textwrap
+
     plt = common.pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), layout="constrained")
     xy = episode["poses"][1:, :2]
     for ax, key, label, cmap in (
         (axes[0], "T", "T (noise levels)", "viridis"),
@@ -71,7 +73,7 @@ def plot_choices(track: tracks_lib.Track, episode: dict, path, title: str) -> No
         vehicle_tracking.draw_track(ax, track)
         sc = ax.scatter(xy[:, 0], xy[:, 1], c=episode[key], cmap=cmap, s=10, zorder=3)
         fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
-        ax.set_title(f"{title}: coloured by {label}", fontsize=9)
+        ax.set_title(f"coloured by {label}", fontsize=9)
         ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+    fig.suptitle(textwrap.fill(title, 110), fontsize=10)
     common.save_figure(fig, path)

@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import methods, mpc, sampler, validation
+from alpmbd import methods, mpc, provenance, sampler, validation
 from alpmbd.adaptive.controller import AdaptiveController, choose_schedule
 from alpmbd.adaptive.policy import SchedulerPolicy
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
@@ -35,7 +35,21 @@ DEFAULT_T = 17
 """``T`` of a fixed method when none is given."""
 
 DEFAULT_BATCH = 26
-"""Episodes per compiled batch (the 50 test tracks: two batches)."""
+"""Episodes per compiled batch (the 50 validation tracks: two batches)."""
+
+GUARD_THRESHOLD = -1.5
+"""The guard's planning-reward threshold by default: the vehicle's planning reward is the mean
+reward per planned step (about -0.5 on a clear road), and one predicted collision step costs
+``w_col / H = 2`` more, so -1.5 fires when the plan predicts a collision. Chosen on ``val``
+(``evals/val/guard/``, ``docs/adaptive.md``)."""
+
+GUARD_T = 25
+"""``T`` of the guard's LP-MBD fallback solve by default (where the fixed schedules stop improving on ``val``)."""
+
+GUARD_SIGMA_MAX = 0.8
+"""``sigma_max`` of the guard's LP-MBD fallback solve by default: wider than the best fixed
+``sigma_max`` (0.3 on ``val``), so that a fallback can find a way the narrow plan missed.
+Chosen on ``val`` (``evals/val/guard/``)."""
 
 MIN_LATENCY_CALLS = 20
 """Fewest timed controller calls per ``T`` (after the compile)."""
@@ -82,6 +96,7 @@ class PolicyScheduler:
       observation: the task's observation kind the policy reads (``paper`` or ``preview``).
       meta: the policy file's payload (``policy.json``), for the records.
       path: the policy folder, for the records.
+      guard: an optional :class:`~alpmbd.mpc.Guard` (a fixed fallback solve when the plan looks bad).
     """
 
     policy: SchedulerPolicy
@@ -90,6 +105,7 @@ class PolicyScheduler:
     observation: str = "paper"
     meta: dict = dataclasses.field(default_factory=dict)
     path: str = ""
+    guard: mpc.Guard | None = None
 
     @property
     def label(self) -> str:
@@ -107,6 +123,8 @@ class PolicyScheduler:
             "observation": self.observation,
             "seed": self.meta.get("seed"),
             "iteration": self.meta.get("iteration"),
+            "code_revision": self.meta.get("code_revision") or "not recorded",
+            "guard": None if self.guard is None else self.guard.describe(),
         }
 
 
@@ -131,12 +149,17 @@ def fixed_scheduler(
 
 
 def policy_scheduler(
-    path: str | Path, num_samples: int = 100, temperature: float = vehicle.TEMPERATURE, observation: str | None = None
+    path: str | Path,
+    num_samples: int = 100,
+    temperature: float = vehicle.TEMPERATURE,
+    observation: str | None = None,
+    guard: mpc.Guard | None = None,
 ) -> PolicyScheduler:
     """Load the policy folder ``path``; ``observation`` (None: the policy's own) must equal the policy's.
 
     Raises:
-      InputError: a missing folder, a bad policy file, or ``observation`` differing from the policy's.
+      InputError: a missing folder, a bad policy file (also a network whose input count is not
+        that of its recorded observation), or ``observation`` differing from the policy's.
     """
     folder = Path(path)
     if not folder.is_dir():
@@ -144,13 +167,19 @@ def policy_scheduler(
     policy, params, meta = load_policy(folder)
     own = policy_observation(meta)
     validation.check_choice(f"observation of the policy in {folder}", own, vehicle.OBSERVATIONS)
+    inputs = len(vehicle.make_task("s", observation=own).observation_scale)
+    if len(policy.config.obs_scale) != inputs:
+        raise validation.InputError(
+            f"the policy in {folder} has a network for {len(policy.config.obs_scale)} inputs, but its recorded "
+            f"observation {own!r} has {inputs}; the policy file is inconsistent."
+        )
     if observation is not None and observation != own:
         raise validation.InputError(
             f"--observation {observation} differs from the observation {own!r} the policy in {folder} was "
             f"trained on; use --observation {own} or leave it out."
         )
     config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
-    return PolicyScheduler(policy, params, config, own, meta, str(folder))
+    return PolicyScheduler(policy, params, config, own, meta, provenance.portable_path(folder), guard)
 
 
 # -- the batched episodes -----------------------------------------------------------------------
@@ -165,6 +194,8 @@ def _reduce(result: mpc.EpisodeResult, keep_states: bool) -> dict:
         "steps": last.t,
         "nonfinite": last.nonfinite,
         "T": result.info.T,
+        "extra_T": result.info.extra_T,
+        "fallback": result.info.fallback,
         "sigma_max": result.info.sigma_max,
         "valid": valid,
     }
@@ -185,7 +216,50 @@ def _fixed_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: i
 
 
 @functools.lru_cache(maxsize=8)
-def _policy_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy):
+def _planned_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, scheduler):
+    """``jit(vmap)``: ``(tracks (B, ...), keys (B,)) -> reduced episodes`` of a scheduler that plans by itself
+    (``scheduler.plan_fn``: the oracle, best-of-K; :func:`alpmbd.mpc.run_planned_episode`)."""
+    plan_fn = scheduler.plan_fn(task, config)
+
+    def one(data, key):
+        state0 = task.reset(track=data)
+        return _reduce(mpc.run_planned_episode(task, config, key, state0, num_steps, plan_fn), keep_states=False)
+
+    return jax.jit(jax.vmap(one))
+
+
+def _planned_latency(task, scheduler, config, track, used_T: list[int], calls: int, seed: int) -> dict[int, dict]:
+    """``{T: row}`` of a self-planning scheduler: best-of-K's whole compiled step; the oracle's applied solve
+    at every used ``T`` (plus its whole step, probes included, under the key ``-1``)."""
+    keys = list(jax.random.split(jax.random.key(seed), calls + 1))
+    state = task.reset(track=track)
+    plan = jnp.zeros((config.horizon, task.control_dim), jnp.float32)
+    fn = scheduler.plan_fn(task, config)
+    step = jax.jit(lambda k, s, p: fn(s, p, *jax.random.split(k)), compiler_options=mpc.step_compiler_options())
+    jax.block_until_ready(step(keys[-1], state, plan)[0])  # compile
+    whole = _median_call_ms(lambda i: step(keys[i], state, plan), calls)
+    if not hasattr(scheduler, "applied_latency"):  # best-of-K: one T, its step is the whole cost
+        return {scheduler.T: {"median_ms": whole, "calls": calls, "source": "measured"}}
+    table = {
+        T: {
+            "median_ms": scheduler.applied_latency(task, config, track, T, calls, seed),
+            "calls": calls,
+            "source": "measured (the applied solve)",
+        }
+        for T in used_T
+    }
+    table[-1] = {"median_ms": whole, "calls": calls, "source": "measured (a whole oracle step, probes included)"}
+    return table
+
+
+@functools.lru_cache(maxsize=8)
+def _policy_runner(
+    task: vehicle.VehicleTask,
+    config: mpc.MPCConfig,
+    num_steps: int,
+    policy: SchedulerPolicy,
+    guard: mpc.Guard | None = None,
+):
     """``jit(vmap)``: ``(tracks (B, ...), keys (B,), params) -> reduced episodes`` of the policy's mode actions."""
 
     def one(data, key, params):
@@ -194,7 +268,8 @@ def _policy_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: 
             return T, schedule
 
         state0 = task.reset(track=data)
-        return _reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), keep_states=True)
+        episode = mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose, guard)
+        return _reduce(episode, keep_states=True)
 
     return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
 
@@ -320,7 +395,9 @@ def evaluate_episodes(
       "source"}}, "wall_s": {"compile", "episodes", "latency", "total"}, "num_steps",
       "batch", "num_episodes", "backend"}``. A record holds ``track``, ``track_index``,
       ``group``, ``seed`` (``seed + j``), ``reward`` (the summed task reward; None when not
-      finite), ``collision_steps``, ``reached_goal``, ``steps``, ``nonfinite``, ``mean_T``,
+      finite), ``collision_steps``, ``reached_goal``, ``steps``, ``nonfinite``, ``mean_T`` (a
+      guard's fallback levels included), ``guard_fire_rate`` and ``fallback_rate`` (shares of
+      steps where a guard fired, and where its plan was applied; 0 without one),
       ``mean_sigma_max`` (over its steps) and ``ms_per_step`` (the mean of the measured
       latency of each step's ``T``). ``wall_s["compile"]`` is the batched function's compile
       (about 0 when cached) and ``wall_s["episodes"]`` running all batches.
@@ -340,9 +417,9 @@ def evaluate_episodes(
     validation.check_int_at_least("latency_calls", latency_calls, MIN_LATENCY_CALLS)
     started = time.perf_counter()
 
-    observation = scheduler.observation if isinstance(scheduler, PolicyScheduler) else "paper"
+    observation = getattr(scheduler, "observation", "paper")
     task = vehicle.make_task(track_list[0], observation=observation)
-    sampler_config = scheduler.sampler if isinstance(scheduler, PolicyScheduler) else scheduler.method.config
+    sampler_config = scheduler.method.config if isinstance(scheduler, FixedScheduler) else scheduler.sampler
     config = mpc.MPCConfig(horizon=horizon, sampler=sampler_config)
     stacked = track_io.stack_tracks(track_list)
     num_steps = int(np.max(np.asarray(task.step_limit(stacked.length))))
@@ -360,8 +437,10 @@ def evaluate_episodes(
     if isinstance(scheduler, FixedScheduler):
         runner = _fixed_runner(task, config, num_steps)
         extra: tuple = (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
+    elif hasattr(scheduler, "plan_fn"):
+        runner, extra = _planned_runner(task, config, num_steps, scheduler), ()
     else:
-        runner = _policy_runner(task, config, num_steps, scheduler.policy)
+        runner = _policy_runner(task, config, num_steps, scheduler.policy, scheduler.guard)
         extra = (scheduler.params,)
 
     def batch_args(b: int) -> tuple:
@@ -383,7 +462,15 @@ def evaluate_episodes(
 
     used_T = sorted({int(T) for T in outputs["T"][outputs["valid"]]})
     t0 = time.perf_counter()
-    latency = _measure_latency(task, scheduler, config, stacked, outputs, episodes, used_T, latency_calls, seed)
+    if hasattr(scheduler, "plan_fn"):
+        latency = _planned_latency(task, scheduler, config, _index(stacked, 0), used_T, latency_calls, seed)
+    else:
+        latency = _measure_latency(task, scheduler, config, stacked, outputs, episodes, used_T, latency_calls, seed)
+    guard = scheduler.guard if isinstance(scheduler, PolicyScheduler) else None
+    fallback_ms = 0.0
+    if guard is not None:  # the fallback solve's own latency, added to every step where the guard fired
+        fixed = FixedScheduler(methods.Method(guard.schedule.name, guard.schedule, config.sampler), guard.T)
+        fallback_ms = fixed_latency(task, fixed, config, _index(stacked, 0), latency_calls, seed)[guard.T]["median_ms"]
     latency_s = time.perf_counter() - t0
     ms_of_T = {T: row["median_ms"] for T, row in latency.items()}
 
@@ -391,6 +478,8 @@ def evaluate_episodes(
     for e, (i, j) in enumerate(episodes):
         valid = outputs["valid"][e]
         T_steps = outputs["T"][e][valid]
+        extra = outputs["extra_T"][e][valid]
+        fired = (extra > 0) if guard is not None else np.zeros(extra.shape, bool)  # best-of-K: extra is no guard
         records.append(
             {
                 "track": track_list[i].name,
@@ -402,9 +491,11 @@ def evaluate_episodes(
                 "reached_goal": bool(outputs["reached_goal"][e]),
                 "steps": int(outputs["steps"][e]),
                 "nonfinite": bool(outputs["nonfinite"][e]),
-                "mean_T": float(np.mean(T_steps)),
+                "mean_T": float(np.mean(T_steps + extra)),
                 "mean_sigma_max": common.json_float(np.mean(outputs["sigma_max"][e][valid])),
-                "ms_per_step": float(np.mean([ms_of_T[int(T)] for T in T_steps])),
+                "ms_per_step": float(np.mean([ms_of_T[int(T)] for T in T_steps]) + fallback_ms * np.mean(fired)),
+                "guard_fire_rate": float(np.mean(fired)),
+                "fallback_rate": float(np.mean(outputs["fallback"][e][valid])),
             }
         )
     return {

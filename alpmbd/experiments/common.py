@@ -25,19 +25,6 @@ def mean_std(values: Iterable[Any]) -> dict:
     return {"mean": float(np.mean(vals)), "std": float(np.std(vals)), "n": len(vals)}
 
 
-def confidence_interval(values: Iterable[Any], z: float = 1.96) -> dict:
-    """``{"mean", "low", "high", "n"}``: the mean and its normal-approximation ``z`` interval (95% by default).
-
-    Uses the sample std (``ddof = 1``); with fewer than two values the interval is the mean itself.
-    """
-    vals = np.asarray([float(v) for v in values if v is not None], np.float64)
-    if vals.size == 0:
-        return {"mean": None, "low": None, "high": None, "n": 0}
-    mean = float(vals.mean())
-    half = float(z * vals.std(ddof=1) / math.sqrt(vals.size)) if vals.size > 1 else 0.0
-    return {"mean": mean, "low": mean - half, "high": mean + half, "n": int(vals.size)}
-
-
 def student_t_coverage(t: float, df: int) -> float:
     """``P(|X| <= t)`` for ``X`` Student-t distributed with ``df >= 1`` (integer) degrees of freedom.
 
@@ -101,6 +88,16 @@ def t_interval(values: Iterable[Any], level: float = 0.95) -> dict:
     return {"mean": mean, "low": mean - half, "high": mean + half, "n": int(vals.size)}
 
 
+def format_interval(d: dict, fmt: str = ".2f", prefix: str = "") -> str:
+    """``mean [low, high]`` of a :func:`t_interval` result (``prefix`` before the bounds, e.g. ``"95% CI "``);
+    ``mean`` alone below two values, ``n/a`` without any."""
+    if d["mean"] is None:
+        return "n/a"
+    if d["low"] is None:
+        return format(d["mean"], fmt)
+    return f"{d['mean']:{fmt}} [{prefix}{d['low']:{fmt}}, {d['high']:{fmt}}]"
+
+
 def provenance_record() -> dict:
     """``{"alpmbd_version", "code_revision", "library_versions"}``: where a result came from.
 
@@ -121,12 +118,13 @@ def write_config(out: str | Path, payload: dict) -> Path:
     """Write ``out/config.json`` (atomically): ``payload`` plus a top-level ``"provenance"`` key.
 
     The ``"provenance"`` value is :func:`provenance_record`; a ``"provenance"`` key already in
-    ``payload`` is replaced. Returns the path written.
+    ``payload`` is replaced. Absolute paths are recorded relative to the checkout
+    (:func:`alpmbd.provenance.portable_paths`). Returns the path written.
     """
-    from alpmbd import io
+    from alpmbd import io, provenance
 
     path = Path(out) / "config.json"
-    io.write_json(path, {**payload, "provenance": provenance_record()})
+    io.write_json(path, {**provenance.portable_paths(payload), "provenance": provenance_record()})
     return path
 
 

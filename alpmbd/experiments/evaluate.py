@@ -3,10 +3,11 @@
 The controller is a fixed-schedule method (``--method vp|lp|mppi|cem`` with its ``T`` and
 schedule parameters) or a trained scheduler policy (``--policy DIR``: its most likely
 ``(T, schedule)`` from the task's observation at every step). The episodes are every
-``(track, seed j)`` pair of ``--tracks`` (``test`` = the 50 held-out generated tracks,
-``s``, ``oval``, ``eight``, a ``.json`` track file, or a comma-separated list of those,
-each one *group*) and ``j = 0 .. seeds-1``; the episode key is ``fold_in(key(seed + j),
-track_index)``. All episodes run as whole episodes (:func:`alpmbd.mpc.run_episode`, or
+``(track, seed j)`` pair of ``--tracks`` (``val``, the 50 validation tracks, by default;
+``dev``, ``test``, ``ood`` (:mod:`alpmbd.experiments.track_sets`), ``s``, ``oval``,
+``eight``, a ``.json`` track file, or a comma-separated list of those, each one *group*)
+and ``j = 0 .. seeds-1``; the episode key is ``fold_in(key(seed + j), track_index)``.
+All episodes run as whole episodes (:func:`alpmbd.mpc.run_episode`, or
 :func:`alpmbd.mpc.run_scheduled_episode` for a policy) under one ``jit`` of a ``vmap``
 over batches of ``batch`` episodes, every track padded to one shape
 (:func:`alpmbd.tasks.track_io.stack_tracks`) and every episode scanned for the largest
@@ -35,11 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
-from alpmbd import io, methods, schedules, validation
-from alpmbd.experiments import common
+from alpmbd import io, methods, mpc, schedules, validation
+from alpmbd import sampler as sampler_lib
+from alpmbd.experiments import common, risk, track_sets
+from alpmbd.experiments import oracle as oracle_lib
 from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
     DEFAULT_BATCH,
     DEFAULT_T,
+    GUARD_SIGMA_MAX,
+    GUARD_T,
+    GUARD_THRESHOLD,
     MIN_LATENCY_CALLS,
     FixedScheduler,
     PolicyScheduler,
@@ -51,6 +57,8 @@ from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API
     policy_scheduler,
 )
 from alpmbd.experiments.track_sets import (  # noqa: F401  (re-exported)
+    DEV_GROUP,
+    OOD_GROUP,
     TEST_GROUP,
     TRACK_GROUPS,
     VALIDATION_GROUP,
@@ -64,20 +72,31 @@ from alpmbd.tasks import vehicle
 def summarize(records: Sequence[dict]) -> dict:
     """Summary over episode records (each episode weighs the same).
 
-    ``reward``: mean with its 95% interval (:func:`~alpmbd.experiments.common.confidence_interval`,
-    non-finite episodes left out); ``collision_rate``: fraction of episodes with at least one
-    collision step; ``mean_collision_steps``, ``goal_rate``, ``mean_T``, ``mean_sigma_max``,
-    ``mean_ms_per_step``: means over episodes; ``nonfinite_episodes``: a count.
+    ``reward``: mean with its 95% Student-t interval (:func:`~alpmbd.experiments.common.t_interval`,
+    non-finite episodes left out; with several seeds per track, over the tracks' means);
+    ``worst_reward`` and ``tail_mean_reward`` (the mean of the worst 10% of episodes,
+    :mod:`~alpmbd.experiments.risk`); ``collision_rate``: fraction of episodes with at
+    least one collision step; ``mean_collision_steps``, ``goal_rate``, ``mean_T``,
+    ``mean_sigma_max``, ``mean_ms_per_step``, ``guard_fire_rate``, ``fallback_rate``: means over
+    episodes (``mean_T`` and ``mean_ms_per_step`` include a guard's fallback solves);
+    ``nonfinite_episodes``: a count.
     """
     n = len(records)
 
     def mean(name: str) -> float | None:
-        vals = [r[name] for r in records if r[name] is not None]
+        vals = [r[name] for r in records if r.get(name) is not None]  # records before a field existed lack it
         return float(np.mean(vals)) if vals else None
 
+    rewards = {(r["track_index"], r["seed"]): r["reward"] for r in records if r["reward"] is not None}
+    several = len({t for t, _ in rewards}) < len(rewards)
+    tail = risk.episode_risk(records)
     return {
         "episodes": n,
-        "reward": common.confidence_interval(r["reward"] for r in records),
+        "reward": common.t_interval(risk.per_track_mean(rewards) if several else list(rewards.values())),
+        "reward_unit": "track" if several else "episode",
+        "worst_reward": tail["worst"],
+        "worst_episode": tail["worst_episode"],
+        "tail_mean_reward": tail["tail_mean"],
         "collision_rate": float(np.mean([r["collision_steps"] > 0 for r in records])),
         "mean_collision_steps": mean("collision_steps"),
         "goal_rate": float(np.mean([r["reached_goal"] for r in records])),
@@ -85,15 +104,19 @@ def summarize(records: Sequence[dict]) -> dict:
         "mean_sigma_max": mean("mean_sigma_max"),
         "mean_ms_per_step": mean("ms_per_step"),
         "nonfinite_episodes": int(sum(r["nonfinite"] for r in records)),
+        "guard_fire_rate": mean("guard_fire_rate"),
+        "fallback_rate": mean("fallback_rate"),
     }
 
 
 def summary_payload(scheduler: Scheduler, result: dict) -> dict:
-    """``summary.json``: the scheduler, its summary (and per group if several), latency table, wall time."""
+    """``summary.json``: the scheduler, its summary (and per group if several), latency table, wall time,
+    and ``sealed`` (:func:`~alpmbd.experiments.track_sets.sealed_notice`: None unless a sealed set ran)."""
     records = result["episodes"]
     groups = list(dict.fromkeys(r["group"] for r in records))
     per_group = {g: summarize([r for r in records if r["group"] == g]) for g in groups} if len(groups) > 1 else {}
     return {
+        "sealed": track_sets.sealed_notice(groups),
         "method": scheduler.label,
         "scheduler": scheduler.describe(),
         "summary": summarize(records),
@@ -110,9 +133,11 @@ def summary_payload(scheduler: Scheduler, result: dict) -> dict:
 def describe_point(payload: dict) -> str:
     """``LP-MBD (T=17, sigma_max=1.8)``-style name of a summary payload's scheduler."""
     s = payload["scheduler"]
-    if s["kind"] == "fixed":
+    if s["kind"] in ("fixed", "best_of"):
         params = "".join(f", {k}={v:g}" for k, v in s["params"].items())
         return f"{payload['method']} (T={s['T']}{params})"
+    if s["kind"] == "oracle":
+        return f"{payload['method']} (T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g})"
     seed = "" if s.get("seed") is None else f", seed {s['seed']}"
     return f"{payload['method']} ({Path(s['path']).name}{seed})"
 
@@ -125,10 +150,12 @@ def format_summary(payload: dict) -> str:
     """One line: method, episodes, reward with its 95% interval, collision and goal rates, mean T, ms per step."""
     s = payload["summary"]
     r = s["reward"]
-    reward = "n/a" if r["mean"] is None else f"{r['mean']:.2f} [95% CI {r['low']:.2f}, {r['high']:.2f}]"
+    reward = common.format_interval(r, prefix="95% CI ")
     return (
         f"{describe_point(payload)} on {','.join(payload['track_groups'])}: {s['episodes']} episodes, "
-        f"reward {reward}, collision rate {s['collision_rate']:.2f} ({_num(s['mean_collision_steps'], '.2f')} "
+        f"reward {reward}, worst episode {_num(s.get('worst_reward'), '.2f')}, "
+        f"worst 10% {_num(s.get('tail_mean_reward'), '.2f')}, collision rate {s['collision_rate']:.2f} "
+        f"({_num(s['mean_collision_steps'], '.2f')} "
         f"steps/episode), goal rate {s['goal_rate']:.2f}, mean T {_num(s['mean_T'], '.2f')}, "
         f"{_num(s['mean_ms_per_step'], '.2f')} ms/step (measured), {payload['wall_s']['total']:.1f} s wall"
     )
@@ -140,13 +167,15 @@ class EvaluateConfig:
     """One evaluation.
 
     Attributes:
-      policy: a policy folder (``policy.npz`` + ``policy.json``); exactly one of ``policy``
-        and ``method``.
+      policy: a policy folder (``policy.npz`` + ``policy.json``); exactly one of ``policy``,
+        ``method`` and ``oracle``.
       method: a registered method (``vp``, ``lp``, ``mppi``, ``cem``).
       T: the method's noise levels, >= 2 (None: 17); ``method`` only.
       sigma_max: LP's top std > 0 (None: 1.8); ``lp`` only.
       beta0, beta1: VP's betas in (0, 1) (None: 1e-4, 1e-2); ``vp`` only.
-      tracks: comma-separated track groups: ``test``, ``s``, ``oval``, ``eight`` or ``*.json``.
+      tracks: comma-separated track groups: ``val`` (default), ``dev``, ``test``, ``ood``
+        (:mod:`~alpmbd.experiments.track_sets`; ``test`` and ``ood`` are sealed), ``s``,
+        ``oval``, ``eight``, ``gen-<seed>`` or ``*.json``.
       seeds: episodes per track, >= 1.
       seed: base seed, >= 0 (episode ``(i, j)``: ``fold_in(key(seed + j), i)``).
       observation: the task's observation kind (None: the policy's, ``paper`` for a method);
@@ -154,6 +183,15 @@ class EvaluateConfig:
       num_samples, horizon, temperature: the sampler (``N``, ``H``, ``lambda``).
       batch: episodes per compiled batch, >= 1.
       latency_calls: timed calls per ``T``, >= 20.
+      guard: ``policy`` only: the :class:`~alpmbd.mpc.Guard`: when the policy's plan has a
+        planning reward below ``guard_threshold``, re-solve with LP-MBD at ``guard_T`` and
+        ``guard_sigma_max`` and apply the better plan.
+      guard_threshold, guard_T, guard_sigma_max: the guard's settings (defaults: the ones
+        chosen on ``val``, :data:`~alpmbd.experiments.batched_episodes.GUARD_THRESHOLD`).
+      best_of: ``method`` only: ``k >= 2`` solves per step, the best plan applied
+        (:class:`~alpmbd.experiments.oracle.BestOfScheduler`; compute ``k T``); None: one.
+      oracle: the oracle scheduler (:mod:`alpmbd.experiments.oracle`) at ``oracle_tolerance``
+        with ``oracle_probes`` probe solves per grid point.
     """
 
     policy: str | None = None
@@ -162,7 +200,7 @@ class EvaluateConfig:
     sigma_max: float | None = None
     beta0: float | None = None
     beta1: float | None = None
-    tracks: str = TEST_GROUP
+    tracks: str = VALIDATION_GROUP
     seeds: int = 1
     seed: int = 0
     observation: str | None = None
@@ -171,13 +209,29 @@ class EvaluateConfig:
     temperature: float = vehicle.TEMPERATURE
     batch: int = DEFAULT_BATCH
     latency_calls: int = MIN_LATENCY_CALLS
+    guard: bool = False
+    guard_threshold: float = GUARD_THRESHOLD
+    guard_T: int = GUARD_T
+    guard_sigma_max: float = GUARD_SIGMA_MAX
+    best_of: int | None = None
+    oracle: bool = False
+    oracle_tolerance: float = 0.1
+    oracle_probes: int = 1
 
     def __post_init__(self) -> None:
-        if (self.policy is None) == (self.method is None):
-            given = "both" if self.policy is not None else "neither"
+        given = [self.policy is not None, self.method is not None, bool(self.oracle)]
+        if sum(given) != 1:
+            names = "neither" if not any(given) else "more than one"
             raise validation.InputError(
-                f"give exactly one of --policy DIR and --method {'|'.join(methods.method_names())}, got {given}."
+                f"give exactly one of --policy DIR, --method {'|'.join(methods.method_names())} and --oracle, "
+                f"got {names}."
             )
+        if self.best_of is not None:
+            if self.method is None:
+                raise validation.InputError("--best-of applies to --method, not to --policy or --oracle.")
+            validation.check_int_at_least("best-of k", self.best_of, 2)
+        if self.oracle:
+            self.oracle_grid()  # checks the tolerance and probes
         schedule_options = (self.T, self.sigma_max, self.beta0, self.beta1)
         if self.policy is not None and any(v is not None for v in schedule_options):
             raise validation.InputError(
@@ -201,15 +255,38 @@ class EvaluateConfig:
         validation.check_positive("temperature", self.temperature)
         validation.check_int_at_least("batch", self.batch, 1)
         validation.check_int_at_least("latency_calls", self.latency_calls, MIN_LATENCY_CALLS)
+        if self.guard and self.policy is None:
+            raise validation.InputError("--guard applies to --policy, not to --method or --oracle.")
+        self.policy_guard()  # checks the guard's settings
         if self.method is not None:
             self.scheduler()  # checks the schedule parameters
+
+    def oracle_grid(self) -> oracle_lib.OracleGrid:
+        """The oracle's grid (default choices) at this config's tolerance and probe count."""
+        return oracle_lib.OracleGrid(probes=self.oracle_probes, tolerance=self.oracle_tolerance)
+
+    def policy_guard(self) -> mpc.Guard | None:
+        """The policy's guard this config names, or None."""
+        if not self.guard:
+            return None
+        validation.check_positive("guard sigma_max", self.guard_sigma_max)
+        return mpc.Guard(float(self.guard_threshold), self.guard_T, schedules.LPSchedule(float(self.guard_sigma_max)))
 
     def scheduler(self) -> Scheduler:
         """The scheduler this config names (a policy is loaded: InputError for a bad folder or observation)."""
         if self.policy is not None:
-            return policy_scheduler(self.policy, self.num_samples, self.temperature, self.observation)
+            return policy_scheduler(
+                self.policy, self.num_samples, self.temperature, self.observation, self.policy_guard()
+            )
+        if self.oracle:
+            config = sampler_lib.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature)
+            return oracle_lib.OracleScheduler(self.oracle_grid(), config)
         params = {"sigma_max": self.sigma_max, "beta0": self.beta0, "beta1": self.beta1}
         T = DEFAULT_T if self.T is None else self.T
+        if self.best_of is not None:
+            return oracle_lib.best_of_scheduler(
+                self.method, T, self.best_of, params, self.num_samples, self.temperature
+            )
         return fixed_scheduler(self.method, T, params, self.num_samples, self.temperature)
 
 
@@ -259,12 +336,44 @@ def _cmd(args: argparse.Namespace) -> int:
         horizon=args.horizon,
         temperature=args.temperature,
         batch=args.batch,
+        guard=args.guard,
+        guard_threshold=args.guard_threshold,
+        guard_T=args.guard_T,
+        guard_sigma_max=args.guard_sigma_max,
+        best_of=args.best_of,
+        oracle=args.oracle,
+        oracle_tolerance=args.oracle_tolerance,
     )
     out = common.out_dir(args, "evaluate")
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
+    if payload["sealed"]:
+        print(f"note: {payload['sealed']}")
     print(f"results: {out / 'summary.json'}, {out / 'episodes.json'}")
     return 0
+
+
+def add_guard_args(p: argparse.ArgumentParser) -> None:
+    """``--guard``, ``--guard-threshold``, ``--guard-T``, ``--guard-sigma-max`` (``args.guard``, ...)."""
+    p.add_argument(
+        "--guard",
+        action="store_true",
+        help="a policy's guard: re-solve with LP-MBD (--guard-T, --guard-sigma-max) when the plan's planning "
+        "reward is below --guard-threshold, and apply the better plan [off]",
+    )
+    p.add_argument(
+        "--guard-threshold",
+        type=float,
+        default=GUARD_THRESHOLD,
+        help=f"the guard's planning-reward threshold [{GUARD_THRESHOLD}, chosen on val]",
+    )
+    p.add_argument("--guard-T", type=int, default=GUARD_T, help=f"the guard's fallback T >= 2 [{GUARD_T}]")
+    p.add_argument(
+        "--guard-sigma-max",
+        type=float,
+        default=GUARD_SIGMA_MAX,
+        help=f"the guard's fallback sigma_max > 0 [{GUARD_SIGMA_MAX}]",
+    )
 
 
 def add_sampler_args(p: argparse.ArgumentParser) -> None:
@@ -286,9 +395,9 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd evaluate`` (``--policy DIR | --method M [--T --sigma-max --beta0 --beta1]``, tracks, seeds)."""
     p = subparsers.add_parser(
         "evaluate",
-        help="one method or policy on a track set (the 50 test tracks by default), episodes batched",
-        description="Evaluate one trained policy or fixed-schedule method on a track set (the 50 test tracks by "
-        "default), episodes batched; writes episodes.json, summary.json and config.json to --out.",
+        help="one method or policy on a track set (the 50 validation tracks by default), episodes batched",
+        description="Evaluate one trained policy or fixed-schedule method on a track set (the 50 validation tracks "
+        "by default), episodes batched; writes episodes.json, summary.json and config.json to --out.",
     )
     p.add_argument("--policy", default=None, metavar="DIR", help="a trained policy folder (or give --method)")
     p.add_argument(
@@ -300,14 +409,32 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--beta1", type=float, default=None, help=f"VP last beta [{schedules.DEFAULT_BETA1}]")
     p.add_argument(
         "--tracks",
-        default=TEST_GROUP,
-        help="test, val, s, oval, eight, gen-<seed> or FILE.json, comma-separated groups [test]",
+        default=VALIDATION_GROUP,
+        help="val, dev, test, ood (test and ood are sealed), s, oval, eight, gen-<seed> or FILE.json, "
+        "comma-separated groups [val]",
     )
     p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
     p.add_argument(
         "--observation", default=None, choices=vehicle.OBSERVATIONS, help="what the policy reads [the policy's; paper]"
     )
+    p.add_argument(
+        "--best-of",
+        type=int,
+        default=None,
+        metavar="K",
+        help="--method only: K >= 2 solves per step, the best plan applied (compute K T) [one]",
+    )
+    p.add_argument(
+        "--oracle",
+        action="store_true",
+        help="the oracle scheduler (probe every (T, sigma_max) of a grid, "
+        "apply the cheapest sufficient choice to a fresh solve) instead of --policy or --method",
+    )
+    p.add_argument(
+        "--oracle-tolerance", type=float, default=0.1, help="the oracle's relative tolerance in [0, 1) [0.1]"
+    )
+    add_guard_args(p)
     add_sampler_args(p)
     common.add_run_args(p, "evaluate")
     p.set_defaults(func=_cmd)

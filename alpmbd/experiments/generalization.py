@@ -9,6 +9,9 @@ most likely actions on the per-step path and writes:
   obstacle proximity (``-distance``) and with ``|curvature|``, and the mean ``T``/``sigma_max``
   near the obstacle (within ``near_m``) versus elsewhere, and on curves versus straights;
 * ``generalization.png`` -- the trajectory of seed 0 coloured by ``T`` and by ``sigma_max``;
+* with ``--oracle``: ``where_compute_goes.png`` and ``generalization.json["oracle"]`` -- at every
+  state of seed 0, the oracle's choice beside the policy's, and their agreement
+  (:mod:`alpmbd.experiments.compute_map`);
 * ``config.json``.
 """
 
@@ -20,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from alpmbd import io, validation
-from alpmbd.experiments import adaptive_run, common, table2
+from alpmbd import io, provenance, validation
+from alpmbd.experiments import adaptive_run, common, compute_map, table2
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import track_io, vehicle
 
@@ -37,6 +40,7 @@ class GeneralizationConfig:
       near_m: "near the obstacle" means within this many metres of its boundary.
       seed: base seed.
       temperature: the sampler's softmax weighting temperature, > 0 (the vehicle task's 0.03).
+      oracle: also ask the oracle, at every state of seed 0, what it would choose.
     """
 
     policy: str = str(SHIPPED_POLICY)
@@ -45,6 +49,7 @@ class GeneralizationConfig:
     near_m: float = 3.0
     seed: int = 0
     temperature: float = vehicle.TEMPERATURE
+    oracle: bool = False
 
     def __post_init__(self) -> None:
         track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
@@ -98,7 +103,7 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
     common.write_config(out, dataclasses.asdict(config))
     row, episodes = table2.run_adaptive(t2, config.track, progress)
     payload = {
-        "config": dataclasses.asdict(config),
+        "config": provenance.portable_paths(dataclasses.asdict(config)),
         "summary": {k: v for k, v in row.items() if k != "per_seed"},
         "per_seed": row["per_seed"],
         "analysis": analyse(episodes, config.near_m),
@@ -114,6 +119,18 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
             for e in episodes
         ],
     }
+    if config.oracle:
+        along = compute_map.oracle_along(config.policy, config.track, config.seed, temperature=config.temperature)
+        payload["oracle"] = {
+            "agreement": along["agreement"],
+            "T": along["oracle_T"].tolist(),
+            "sigma_max": along["oracle_sigma_max"].tolist(),
+        }
+        compute_map.plot_compute_map(
+            along,
+            out / "where_compute_goes.png",
+            f"{row['method']} and the oracle on '{config.track}', seed {config.seed}",
+        )
     io.write_json(out / "generalization.json", payload)
     adaptive_run.plot_choices(
         track_io.resolve_track(config.track),
@@ -155,7 +172,11 @@ def format_summary(payload: dict) -> str:
 
 def _cmd(args: argparse.Namespace) -> int:
     config = GeneralizationConfig(
-        policy=args.policy or str(SHIPPED_POLICY), track=args.track, seeds=args.seeds, temperature=args.temperature
+        policy=args.policy or str(SHIPPED_POLICY),
+        track=args.track,
+        seeds=args.seeds,
+        temperature=args.temperature,
+        oracle=args.oracle,
     )
     out = common.out_dir(args, "generalize")
     payload = run(config, out, progress=not args.quiet)
@@ -182,6 +203,11 @@ def add_subcommand(subparsers) -> None:
         type=float,
         default=vehicle.TEMPERATURE,
         help=f"the sampler's softmax weighting temperature > 0 [{vehicle.TEMPERATURE}]",
+    )
+    p.add_argument(
+        "--oracle",
+        action="store_true",
+        help="also the oracle's choice at every state of seed 0 (where_compute_goes.png)",
     )
     common.add_run_args(p, "generalize")
     p.set_defaults(func=_cmd)

@@ -1,4 +1,4 @@
-"""The fixed-schedule grid on the test tracks, and its reward / compute Pareto front (``alpmbd sweep``).
+"""The fixed-schedule grid on a track set (``val`` by default) and its reward / compute Pareto front (``alpmbd sweep``).
 
 Every grid point is one fixed schedule evaluated by
 :func:`alpmbd.experiments.evaluate.evaluate_episodes` on the same episodes (same tracks,
@@ -28,8 +28,8 @@ from pathlib import Path
 
 import jax
 
-from alpmbd import io, methods, mpc, validation
-from alpmbd.experiments import common, evaluate, sweep_target
+from alpmbd import io, mpc, provenance, validation
+from alpmbd.experiments import common, evaluate, pareto_plot, sweep_target, track_sets
 from alpmbd.tasks import track_io, vehicle
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
@@ -44,12 +44,13 @@ BASELINE_T = 17
 
 @dataclasses.dataclass(frozen=True)
 class Grid:
-    """A sweep grid: LP ``sigma_max x T``, VP ``T``, and the ``T`` of MPPI and CEM."""
+    """A sweep grid: LP ``sigma_max x T``, VP ``T``, and the ``baselines`` (MPPI and CEM) at ``baseline_T``."""
 
     lp_sigmas: tuple[float, ...] = LP_SIGMAS
     lp_Ts: tuple[int, ...] = LP_TS
     vp_Ts: tuple[int, ...] = VP_TS
     baseline_T: int = BASELINE_T
+    baselines: tuple[str, ...] = ("mppi", "cem")
 
 
 FULL_GRID = Grid()
@@ -82,7 +83,7 @@ def grid_points(grid: Grid) -> tuple[GridPoint, ...]:
         for T in grid.lp_Ts
     ]
     points += [GridPoint(f"vp-T{T}", "vp", T) for T in grid.vp_Ts]
-    points += [GridPoint(f"{m}-T{grid.baseline_T}", m, grid.baseline_T) for m in ("mppi", "cem")]
+    points += [GridPoint(f"{m}-T{grid.baseline_T}", m, grid.baseline_T) for m in grid.baselines]
     return tuple(points)
 
 
@@ -98,7 +99,7 @@ class SweepConfig:
     """The sweep.
 
     Attributes:
-      tracks: track groups, as ``alpmbd evaluate --tracks`` (default the 50 test tracks).
+      tracks: track groups, as ``alpmbd evaluate --tracks`` (default the 50 validation tracks).
       seeds: episodes per track, >= 1.
       seed: base seed, >= 0.
       policies: ``alpmbd evaluate`` output folders or policy folders, placed as ALP points.
@@ -111,7 +112,7 @@ class SweepConfig:
         shared it (its per-point timings are then not measurements).
     """
 
-    tracks: str = evaluate.TEST_GROUP
+    tracks: str = evaluate.VALIDATION_GROUP
     seeds: int = 1
     seed: int = 0
     policies: tuple[str, ...] = ()
@@ -181,16 +182,32 @@ def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
                     f"the evaluation in {path} has {key}={their.get(key)!r}, the sweep {key}={ours[key]!r}; "
                     "evaluate it on the sweep's episodes."
                 )
+        expected = len(evaluate.resolve_tracks(config.tracks)[0]) * config.seeds
+        if summary.get("summary", {}).get("episodes") != expected:
+            raise validation.InputError(
+                f"the evaluation in {path} has {summary.get('summary', {}).get('episodes')} episodes, the sweep "
+                f"{expected}; evaluate it on the sweep's episodes."
+            )
         try:
             summary["episodes"] = io.read_json(path / "episodes.json")["episodes"]
         except (OSError, ValueError, KeyError, TypeError):
             raise validation.InputError(
                 f"{path} holds no readable episodes.json (alpmbd evaluate writes one)."
             ) from None
-        return {"kind": "evaluated", "path": str(path), "payload": summary, "name": f"alp{index}-{path.name}"}
+        return {
+            "kind": "evaluated",
+            "path": provenance.portable_path(path),
+            "payload": summary,
+            "name": f"alp{index}-{path.name}",
+        }
     if (path / "policy.json").is_file():
         scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
-        return {"kind": "policy", "path": str(path), "scheduler": scheduler, "name": f"alp{index}-{path.name}"}
+        return {
+            "kind": "policy",
+            "path": provenance.portable_path(path),
+            "scheduler": scheduler,
+            "name": f"alp{index}-{path.name}",
+        }
     raise validation.InputError(
         f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json) nor a policy folder "
         "(policy.json)."
@@ -209,7 +226,7 @@ def _read_point(path: Path, name: str) -> dict | None:
     return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
 
 
-def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, groups) -> dict:
+def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, groups, revision: dict) -> dict:
     result = evaluate.evaluate_episodes(
         track_list,
         scheduler,
@@ -220,7 +237,8 @@ def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, group
         batch=config.batch,
         latency_calls=config.latency_calls,
     )
-    return {"name": name, **evaluate.summary_payload(scheduler, result), "episodes": result["episodes"]}
+    payload = evaluate.summary_payload(scheduler, result)
+    return {"name": name, **payload, "code_revision": revision, "episodes": result["episodes"]}
 
 
 def point_row(payload: dict, kind: str) -> dict:
@@ -284,6 +302,7 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
         evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature) for p in points
     ]
     common.write_config(out, dataclasses.asdict(config))
+    revision = provenance.code_revision()  # the code this process loaded, read once
 
     todo = [(p.name, s) for p, s in zip(points, schedulers, strict=True)]
     todo += [(e["name"], e["scheduler"]) for e in entries if e["kind"] == "policy"]
@@ -297,7 +316,7 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
             payload = _read_point(path, name)
             if payload is None:
                 bar.set_postfix_str(name)
-                payload = _evaluate_point(config, name, scheduler, track_list, groups)
+                payload = _evaluate_point(config, name, scheduler, track_list, groups, revision)
                 io.write_json(path, payload)
             else:
                 skipped += 1
@@ -311,16 +330,17 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
         rows.append(point_row(alp_payloads[-1], "alp"))
     target = sweep_target.target_check([done[p.name] for p in points], alp_payloads)
     payload = {
-        "config": dataclasses.asdict(config),
+        "config": provenance.portable_paths(dataclasses.asdict(config)),
         "grid": dataclasses.asdict(config.grid),
         "points": rows,
         "pareto": {"T": pareto_front(rows, "mean_T"), "ms": pareto_front(rows, "mean_ms_per_step")},
         "resumed_points": skipped,
         "target": target,
+        "sealed": track_sets.sealed_notice(groups),
     }
     io.write_json(out / "sweep.json", payload)
     io.write_text(out / "pareto.md", to_markdown(payload) + "\n" + sweep_target.to_markdown(target))
-    plot_pareto(rows, out / "pareto.png")
+    pareto_plot.plot_pareto(rows, out / "pareto.png", target)
     return payload
 
 
@@ -371,7 +391,7 @@ def to_markdown(payload: dict) -> str:
     for r in rows:
         s = r["summary"]
         rw = s["reward"]
-        reward = "-" if rw["mean"] is None else f"{rw['mean']:.2f} [{rw['low']:.2f}, {rw['high']:.2f}]"
+        reward = "-" if rw["mean"] is None else common.format_interval(rw)
         lines.append(
             f"| {r['name']} | {r['method']} | {_params_text(r)} | {_f(s['mean_T'], '.2f')} | {reward} | "
             f"{s['collision_rate']:.3f} | {s['goal_rate']:.3f} | {_f(s['mean_ms_per_step'], '.2f')} | "
@@ -388,121 +408,12 @@ def to_markdown(payload: dict) -> str:
             lines.append(f"- {n}: reward {s['reward']['mean']:.2f} at {s[cost]:.2f}{unit}")
     lines += [
         "",
-        "Reward: the summed task reward of an episode, mean over episodes with a 95% normal interval. mean T and",
+        "Reward: the summed task reward of an episode, mean over episodes (a track's seeds averaged first) with a",
+        "95% Student-t interval. mean T and",
         "ms/step: means over episodes of the per-episode means; ms/step is the measured median latency of one",
         "compiled control step at each step's T on this machine.",
     ]
     return "\n".join(lines) + "\n"
-
-
-MARKERS = {"lp": "o", "vp": "s", "mppi": "^", "cem": "v"}
-ALP_MARKER, ALP_COLOUR = "*", "tab:green"
-
-
-def plot_pareto(rows: Sequence[dict], path: Path) -> None:
-    """Two panels: reward (95% CI bars) against mean ``T`` and against ms per step.
-
-    LP points joined per ``sigma_max``, VP joined by ``T``, MPPI/CEM single markers, ALP
-    stars labelled by their policy folder; hollow markers had no collision, filled ones are
-    coloured by the collision rate.
-    """
-    plt = common.pyplot()
-    from matplotlib.colors import Normalize
-
-    rates = [r["summary"]["collision_rate"] for r in rows]
-    norm = Normalize(0.0, max([*rates, 1e-3]))
-    cmap = plt.get_cmap("viridis")
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharey=True, layout="constrained")
-    grid = [r for r in rows if r["kind"] == "grid"]
-    lp_sigmas = sorted({r["scheduler"]["params"]["sigma_max"] for r in grid if r["scheduler"]["method"] == "lp"})
-    reds = plt.get_cmap("Reds")
-
-    def lp_colour(sigma: float):
-        k = lp_sigmas.index(sigma)
-        return reds(0.35 + 0.65 * k / max(1, len(lp_sigmas) - 1))
-
-    def draw(ax, r, x, colour, marker, size=50):
-        s = r["summary"]
-        rw = s["reward"]
-        if rw["mean"] is None or x is None:
-            return
-        ax.errorbar(
-            x, rw["mean"], yerr=[[rw["mean"] - rw["low"]], [rw["high"] - rw["mean"]]], fmt="none", ecolor=colour, lw=1
-        )
-        face = "none" if s["collision_rate"] == 0 else cmap(norm(s["collision_rate"]))
-        ax.scatter(x, rw["mean"], marker=marker, s=size, facecolors=face, edgecolors=colour, linewidths=1.3, zorder=3)
-
-    for ax, cost, xlabel in (
-        (axes[0], "mean_T", "mean T per step (noise levels)"),
-        (axes[1], "mean_ms_per_step", "measured ms per control step"),
-    ):
-        lines = []
-        for sigma in lp_sigmas:
-            lines.append(
-                (
-                    [
-                        r
-                        for r in grid
-                        if r["scheduler"]["method"] == "lp" and r["scheduler"]["params"]["sigma_max"] == sigma
-                    ],
-                    lp_colour(sigma),
-                    f"LP-MBD sigma_max={sigma:g}",
-                    "o",
-                )
-            )
-        lines.append(
-            ([r for r in grid if r["scheduler"]["method"] == "vp"], methods.get_spec("vp").colour, "VP-MBD", "s")
-        )
-        for members, colour, label, marker in lines:
-            members = sorted(
-                (r for r in members if r["summary"]["reward"]["mean"] is not None), key=lambda r: r["summary"][cost]
-            )
-            if not members:
-                continue
-            ax.plot(
-                [r["summary"][cost] for r in members],
-                [r["summary"]["reward"]["mean"] for r in members],
-                "-",
-                color=colour,
-                lw=1,
-                alpha=0.8,
-                label=label,
-            )
-            for r in members:
-                draw(ax, r, r["summary"][cost], colour, marker)
-        for name in ("mppi", "cem"):
-            spec = methods.get_spec(name)
-            for r in grid:
-                if r["scheduler"]["method"] == name:
-                    draw(ax, r, r["summary"][cost], spec.colour, MARKERS[name], 70)
-                    ax.scatter(
-                        [], [], marker=MARKERS[name], facecolors="none", edgecolors=spec.colour, label=spec.label
-                    )
-        alp = [r for r in rows if r["kind"] == "alp"]
-        for r in alp:
-            draw(ax, r, r["summary"][cost], ALP_COLOUR, ALP_MARKER, 160)
-            text = Path(r["scheduler"].get("path") or r["name"]).name  # the policy folder, e.g. alp-paper-s0
-            if r["summary"]["reward"]["mean"] is not None and r["summary"][cost] is not None:
-                ax.annotate(
-                    text,
-                    (r["summary"][cost], r["summary"]["reward"]["mean"]),
-                    xytext=(5, 5),
-                    textcoords="offset points",
-                    fontsize=7,
-                    color=ALP_COLOUR,
-                )
-        if alp:
-            ax.scatter(
-                [], [], marker=ALP_MARKER, s=100, facecolors="none", edgecolors=ALP_COLOUR, label=alp[0]["method"]
-            )
-        ax.set_xlabel(xlabel)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("mean episode reward (95% CI)")
-    axes[0].legend(fontsize=7, loc="lower right")
-    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=list(axes), label="collision rate (hollow marker: none)", fraction=0.04, pad=0.02)
-    fig.suptitle("Reward against compute: fixed schedules and ALP")
-    common.save_figure(fig, path)
 
 
 def format_summary(payload: dict) -> str:
@@ -517,6 +428,7 @@ def format_summary(payload: dict) -> str:
             f"sweep: {len(payload['points'])} points ({payload['resumed_points']} resumed from earlier runs)",
             f"Pareto front over mean T: {front(payload['pareto']['T'], 'mean_T')}",
             f"Pareto front over ms/step: {front(payload['pareto']['ms'], 'mean_ms_per_step')}",
+            *([f"note: {payload['sealed']}"] if payload.get("sealed") else []),
         ]
     )
 
@@ -546,11 +458,12 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, sizes, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser(
         "sweep",
-        help="the LP/VP/MPPI/CEM schedule grid on the test tracks and its Pareto front",
-        description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on the test tracks; "
-        "writes each grid point as it finishes, the Pareto front and config.json to --out (rerun to resume).",
+        help="the LP/VP/MPPI/CEM schedule grid on a track set (val by default) and its Pareto front",
+        description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on a track set "
+        "(val by default); writes each grid point as it finishes, the Pareto front and config.json to --out "
+        "(rerun to resume).",
     )
-    p.add_argument("--tracks", default=evaluate.TEST_GROUP, help="track groups as for evaluate [test]")
+    p.add_argument("--tracks", default=evaluate.VALIDATION_GROUP, help="track groups as for evaluate [val]")
     p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
     p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
     p.add_argument("--policies", default=None, metavar="DIR,...", help="evaluate output or policy folders (ALP points)")

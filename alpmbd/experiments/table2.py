@@ -21,11 +21,11 @@ from typing import Any
 import jax
 import numpy as np
 
-from alpmbd import io, methods, mpc, sampler, validation
+from alpmbd import io, methods, mpc, provenance, sampler, validation
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
-from alpmbd.experiments import adaptive_run, common, vehicle_tracking
+from alpmbd.experiments import adaptive_run, common, risk, vehicle_tracking
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import track_io, vehicle
 
@@ -139,7 +139,11 @@ def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tup
         "runtime_ms": float(np.median(lat)),
         "runtime_p95_ms": float(np.percentile(lat, 95)),
         "per_seed": per_seed,
-        "policy": {"path": str(config.policy), "iteration": meta.get("iteration"), "seed": meta.get("seed")},
+        "policy": {
+            "path": provenance.portable_path(config.policy),
+            "iteration": meta.get("iteration"),
+            "seed": meta.get("seed"),
+        },
         "compiles": controller.trace_count,
     }
     return row, episodes
@@ -218,11 +222,22 @@ def to_markdown(payload: dict) -> str:
     differences = [(other, d) for other, d in payload.get("adaptive_minus_fixed", {}).items() if d["mean"] is not None]
     if differences:
         lines.append("")  # a list of its own, not lines run into the paragraph above
-    for other, d in differences:
+    for other, d in differences:  # tables written before the risk report
+        interval = "" if d["low"] is None else f" [{d['low']:.2f}, {d['high']:.2f}]"
         lines.append(
             f"- {rows[-1]['method']} minus {other}, seed by seed: {d['mean']:.2f} "
-            f"(95% CI over {d['n']} seeds [{d['low']:.2f}, {d['high']:.2f}])."
+            f"(95% CI over {d['n']} seeds{interval})."
         )
+    against = payload.get("adaptive_against_fixed", {})
+    if against:
+        lines += [
+            "",
+            f"{rows[-1]['method']} against each fixed row, seed by seed (paired by seed; 95% Student-t interval "
+            "over seeds):",
+            "",
+            risk.TABLE_HEADER.replace("only ALP", f"only {rows[-1]['method']}"),
+        ]
+        lines += [risk.format_comparison(other, c) for other, c in against.items()]
     lines += [
         "",
         "## The paper's Table II (as printed; its own reward weights and track, PyTorch on an RTX 4090)",
@@ -235,16 +250,19 @@ def to_markdown(payload: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _paired_difference(adaptive_row: dict, fixed_row: dict) -> dict:
-    """The adaptive row's episode reward minus the fixed row's, seed by seed: ``{"mean", "low", "high", "n"}``
-    (95% normal interval over seeds; seeds where either is not finite are left out)."""
-    pairs = zip(adaptive_row["per_seed"], fixed_row["per_seed"], strict=True)
-    diffs = [
-        a["episode_reward"] - f["episode_reward"]
-        for a, f in pairs
-        if None not in (a["episode_reward"], f["episode_reward"])
+def _episode_records(row: dict) -> list[dict]:
+    """A row's seeds as :mod:`~alpmbd.experiments.risk` episode records (one track, seed ``i``)."""
+    return [
+        {"track_index": 0, "seed": i, "reward": r["episode_reward"], "collision_steps": r["collisions"]}
+        for i, r in enumerate(row["per_seed"])
     ]
-    return common.confidence_interval(diffs)
+
+
+def _paired_risk(adaptive_row: dict, fixed_row: dict) -> dict:
+    """The adaptive row against the fixed row, seed by seed (:func:`alpmbd.experiments.risk.compare`):
+    the paired difference with its 95% Student-t interval over seeds, the worst seed, the mean of
+    the worst 10% and the seeds where only one of them collides."""
+    return risk.compare(_episode_records(adaptive_row), _episode_records(fixed_row), by_track=False)
 
 
 def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
@@ -256,15 +274,17 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
     alp_row, episodes = run_adaptive(config, config.track, progress)
     rows.append(alp_row)
     rewards = {r["method"]: r["episode_reward"]["mean"] for r in rows}
+    for row in rows:
+        row["risk"] = risk.episode_risk(_episode_records(row))
     adaptive = alp_row["method"]
     payload = {
-        "config": dataclasses.asdict(config),
+        "config": provenance.portable_paths(dataclasses.asdict(config)),
         "rows": rows,
         "adaptive_beats_fixed": {
             other: (rewards[adaptive] is not None and rewards[other] is not None and rewards[adaptive] > rewards[other])
             for other in ("VP-MBD", "LP-MBD")
         },
-        "adaptive_minus_fixed": {row["method"]: _paired_difference(alp_row, row) for row in rows[:2]},
+        "adaptive_against_fixed": {row["method"]: _paired_risk(alp_row, row) for row in rows[:2]},
         "paper": PAPER_TABLE2,
     }
     io.write_json(out / "table2.json", payload)

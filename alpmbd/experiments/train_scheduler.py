@@ -52,7 +52,7 @@ class TrainConfig:
         ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
       track: ``random`` (default): every episode drives a track drawn from a bank of
         ``train_tracks`` generated training tracks (:func:`alpmbd.tasks.track_gen.training_bank`,
-        seeds disjoint from the held-out test set); or one fixed track, a registered name
+        seeds disjoint from every evaluation set); or one fixed track, a registered name
         (``s``, ``oval``, ``eight``) or a ``.json`` track file.
       train_tracks: size of the bank of generated tracks (with ``track = random``), >= 1.
       sigma_param: ALP's ``sigma_max`` parameterization, ``squash`` (a bijection onto its range,

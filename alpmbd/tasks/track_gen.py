@@ -1,4 +1,4 @@
-"""Procedurally generated tracks: a distribution to train on and a fixed held-out test set.
+"""Procedurally generated tracks: a distribution to train on, and fixed validation, development and sealed sets.
 
 A track chains ``straight`` pieces and circular ``arc`` pieces (piece lengths uniform in
 ``piece_length_range``, an arc's ``|kappa|`` uniform in ``[min_kappa, max_kappa]``, at most
@@ -32,10 +32,20 @@ rule are rejected and redrawn (at most ``max_attempts`` times), so every returne
 satisfies all of them by construction; ``tests/test_track_gen.py`` checks the result with
 an independent footprint sweep.
 
-Held-out test set: :data:`TEST_SEEDS` (10_000 .. 10_049); training draws its seeds from
-``[0, 10_000)`` (:func:`training_track`), so the two never share a track. A third, disjoint
-set, :data:`VALIDATION_SEEDS` (20_000 .. 20_019), is for choices made after training (which
-run ships), so that the test set is never used to choose anything.
+**The sets** (seed ranges, disjoint; every set's tracks are pinned by a hash in
+``tests/test_track_sets.py``):
+
+* training: ``[0, 10_000)`` (:data:`TRAINING_SEED_RANGE`; :func:`training_track`,
+  :func:`training_bank`);
+* ``dev``: :data:`DEV_SEEDS` (10_000 .. 10_049), the former test set: results on it were
+  looked at while the shipped policy was made, so it is for development, not for claims;
+* ``val``: :data:`VALIDATION_SEEDS` (20_000 .. 20_049), where every choice after training
+  is made (temperature, ``sigma_init``, observation, network, ``w_T``, which run ships);
+* ``test``: :data:`TEST_SEEDS` (30_000 .. 30_099), sealed: evaluated once, for the final
+  candidate;
+* ``ood``: :data:`OOD_SEEDS` (40_000 .. 40_039) drawn from :data:`OOD_CONFIG`, a shifted
+  distribution (longer tracks, 2 to 5 obstacles, half the spacing, obstacles on sharper
+  bends and just after the start), sealed like ``test``.
 
 Units: metres and radians. The generator runs on the host (NumPy), once per track, with a
 NumPy generator seeded from the JAX key: the same key always gives the same track.
@@ -53,14 +63,23 @@ import numpy as np
 from alpmbd import validation
 from alpmbd.tasks import tracks
 
-TEST_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_050))
-"""The held-out test tracks: ``track_from_seed(s)`` for these 50 seeds. Training never uses them."""
+DEV_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_050))
+"""The development tracks (the former test set, looked at while the shipped policy was made)."""
 
-VALIDATION_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_020))
-"""The validation tracks: for model selection after training; disjoint from training and test."""
+VALIDATION_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_050))
+"""The validation tracks: every choice after training is made on them; disjoint from the others."""
+
+TEST_SEEDS: tuple[int, ...] = tuple(range(30_000, 30_100))
+"""The sealed test tracks: ``track_from_seed(s)`` for these 100 seeds, evaluated once for the final candidate."""
+
+OOD_SEEDS: tuple[int, ...] = tuple(range(40_000, 40_040))
+"""The sealed out-of-distribution tracks: ``track_from_seed(s, OOD_CONFIG)`` for these 40 seeds."""
+
+MAX_SEED = 2**32 - 1
+"""The largest generated-track seed (``jax.random.key`` keeps 32 bits of a seed)."""
 
 TRAINING_SEED_RANGE: tuple[int, int] = (0, 10_000)
-"""Training tracks are ``track_from_seed(s)`` with ``s`` in ``[low, high)``, disjoint from :data:`TEST_SEEDS`."""
+"""Training tracks are ``track_from_seed(s)`` with ``s`` in ``[low, high)``, disjoint from every evaluation set."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,7 +92,7 @@ class TrackGenConfig:
       straight_prob: probability that a piece is straight.
       min_kappa, max_kappa: an arc's ``|kappa|`` is uniform in ``[min_kappa, max_kappa]``.
       max_turn: an arc turns at most this much (rad).
-      max_obstacles: the obstacle count is uniform in ``0 .. max_obstacles``.
+      min_obstacles, max_obstacles: the obstacle count is uniform in ``min_obstacles .. max_obstacles``.
       obstacle_half_length_range, obstacle_half_width_range: half extents along / across the path.
       max_beside: an obstacle's inner edge lies at most this far beyond the reference line
         on its own side (the other end of its range is ``min_gap - road_half_width``, across it).
@@ -96,6 +115,7 @@ class TrackGenConfig:
     max_kappa: float = 0.25
     max_turn: float = 0.75 * math.pi
     max_obstacles: int = 3
+    min_obstacles: int = 0
     obstacle_half_length_range: tuple[float, float] = (0.4, 1.2)
     obstacle_half_width_range: tuple[float, float] = (0.3, 1.0)
     max_beside: float = 0.6
@@ -125,6 +145,11 @@ class TrackGenConfig:
         if not 0.0 <= self.straight_prob <= 1.0:
             raise validation.InputError(f"straight_prob must lie in [0, 1], got {self.straight_prob!r}.")
         validation.check_int_at_least("max_obstacles", self.max_obstacles, 0)
+        validation.check_int_at_least("min_obstacles", self.min_obstacles, 0)
+        if self.min_obstacles > self.max_obstacles:
+            raise validation.InputError(
+                f"min_obstacles must be at most max_obstacles = {self.max_obstacles}, got {self.min_obstacles}."
+            )
         validation.check_int_at_least("max_attempts", self.max_attempts, 1)
         turn_limit = self.max_yaw_rate / self.v_ref
         validation.check_half_open_interval("max_kappa", self.max_kappa, self.min_kappa, turn_limit)
@@ -142,6 +167,22 @@ class TrackGenConfig:
     def self_separation(self) -> float:
         """Arc-length separation (m) beyond which path points keep ``self_clearance`` apart."""
         return 0.5 * math.pi * self.self_clearance
+
+
+OOD_CONFIG = TrackGenConfig(
+    length_range=(60.0, 100.0),
+    max_obstacles=5,
+    min_obstacles=2,
+    obstacle_spacing=3.0,
+    obstacle_max_kappa=0.2,
+    along_margin=1.0,
+    start_clearance=2.0,
+)
+"""The shifted generator of the ``ood`` set: tracks 60-100 m long (30-60 m in training), 2 to 5
+obstacles (0 to 3), 3 m of path between obstacles (6 m), obstacles on pieces curving up to
+0.2 per m (0.125) with 1 m of margin (1.5 m), and the first obstacle as close as 2 m after the
+start (6 m), so some episodes start just before an obstacle. The gap rule still holds: every
+obstacle leaves a corridor of ``min_gap`` free, so no road is blocked."""
 
 
 # -- sampling the path ----------------------------------------------------------------------
@@ -292,7 +333,7 @@ def random_track(key: jax.Array, config: TrackGenConfig = TrackGenConfig(), name
     ``config.max_attempts`` draws (never with the defaults: a handful of draws suffice).
     """
     rng = _rng_from_key(key)
-    count = int(rng.integers(0, config.max_obstacles + 1))
+    count = int(rng.integers(config.min_obstacles, config.max_obstacles + 1))
     for _ in range(config.max_attempts):
         start = (0.0, 0.0, round(float(rng.uniform(-math.pi, math.pi)), 4))
         path = tracks.Track(name=name, start=start, segments=_random_segments(rng, config))
@@ -368,13 +409,19 @@ def validate_track(
 
 # -- training and test tracks ---------------------------------------------------------------
 def track_from_seed(seed: int, config: TrackGenConfig = TrackGenConfig()) -> tracks.Track:
-    """The generated track of an integer seed, named ``gen-<seed>``."""
+    """The generated track of an integer seed in ``[0, 2^32)``, named ``gen-<seed>``.
+
+    Raises :class:`~alpmbd.validation.InputError` for a seed outside that range (``jax.random.key``
+    keeps 32 bits, so a larger seed would silently repeat a smaller one's track).
+    """
     validation.check_int_at_least("seed", seed, 0)
+    if int(seed) > MAX_SEED:
+        raise validation.InputError(f"a generated track's seed must lie in [0, 2^32 - 1 = {MAX_SEED}], got {seed}.")
     return random_track(jax.random.key(int(seed)), config, name=f"gen-{int(seed)}")
 
 
 def training_seed(key: jax.Array) -> int:
-    """A training seed drawn uniformly from :data:`TRAINING_SEED_RANGE` (never one of :data:`TEST_SEEDS`)."""
+    """A training seed drawn uniformly from :data:`TRAINING_SEED_RANGE` (never one of an evaluation set)."""
     return int(jax.random.randint(key, (), *TRAINING_SEED_RANGE))
 
 
@@ -383,17 +430,32 @@ def training_track(key: jax.Array, config: TrackGenConfig = TrackGenConfig()) ->
     return track_from_seed(training_seed(key), config)
 
 
-def test_tracks(config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track, ...]:
-    """The 50 held-out tracks of :data:`TEST_SEEDS`, in order (call it as ``track_gen.test_tracks()``)."""
-    return tuple(track_from_seed(s, config) for s in TEST_SEEDS)
+@functools.lru_cache(maxsize=8)
+def _tracks_of(seeds: tuple[int, ...], config: TrackGenConfig) -> tuple[tracks.Track, ...]:
+    return tuple(track_from_seed(s, config) for s in seeds)
+
+
+def dev_tracks() -> tuple[tracks.Track, ...]:
+    """The 50 development tracks of :data:`DEV_SEEDS`, in order (the former test set)."""
+    return _tracks_of(DEV_SEEDS, TrackGenConfig())
+
+
+def validation_tracks() -> tuple[tracks.Track, ...]:
+    """The 50 validation tracks of :data:`VALIDATION_SEEDS`, in order (every choice after training)."""
+    return _tracks_of(VALIDATION_SEEDS, TrackGenConfig())
+
+
+def test_tracks() -> tuple[tracks.Track, ...]:
+    """The 100 sealed test tracks of :data:`TEST_SEEDS`, in order (call it as ``track_gen.test_tracks()``)."""
+    return _tracks_of(TEST_SEEDS, TrackGenConfig())
 
 
 test_tracks.__test__ = False  # not a pytest test, even when imported into a test module
 
 
-def validation_tracks(config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track, ...]:
-    """The 20 validation tracks of :data:`VALIDATION_SEEDS`, in order (for choosing among trained runs)."""
-    return tuple(track_from_seed(s, config) for s in VALIDATION_SEEDS)
+def ood_tracks() -> tuple[tracks.Track, ...]:
+    """The 40 sealed out-of-distribution tracks of :data:`OOD_SEEDS` from :data:`OOD_CONFIG`, in order."""
+    return _tracks_of(OOD_SEEDS, OOD_CONFIG)
 
 
 @functools.lru_cache(maxsize=4)
