@@ -18,3 +18,8 @@ for SET in test ood; do
   alpmbd sweep --tracks $SET --quiet --out sweeps/$SET \
     --policies $E/alp-tracks-guard,$E/alp-tracks,$E/oracle,$E/lp0.3-T5-best3,$E/lp0.3-T9-best2
 done
+# Where the compute goes, on the first two test tracks (in seed order) with at least two obstacles:
+# the path coloured by T and by sigma_max, and the oracle's choice at the same states.
+for T in gen-30000 gen-30006; do
+  [ -f results/generalize-test-$T/generalization.json ] || alpmbd generalize --track $T --seeds 1 --oracle --quiet --out results/generalize-test-$T
+done
