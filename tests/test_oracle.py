@@ -104,3 +104,32 @@ def test_evaluate_runs_the_oracle_and_best_of_k_as_schedulers():
     payload = evaluate.summary_payload(best, {**evaluate.evaluate_episodes([ROAD], best, horizon=H)})
     assert payload["scheduler"] == {"kind": "best_of", "method": "lp", "T": 3, "k": 2, "params": {"sigma_max": 0.5}}
     assert evaluate.describe_point(payload) == "LP-MBD best of 2 (T=3, sigma_max=0.5)"
+
+
+def test_the_oracle_along_a_policys_episode_gives_its_choice_at_every_state(tmp_path):
+    from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
+    from alpmbd.adaptive.policy_io import save_policy
+    from alpmbd.adaptive.spaces import ALPSpace
+    from alpmbd.experiments import compute_map
+    from alpmbd.tasks import track_io
+
+    task = vehicle.make_task(ROAD)
+    policy = SchedulerPolicy(ALPSpace(T_min=2, T_max=4), PolicyConfig.for_task(task, hidden=(8,)))
+    save_policy(tmp_path / "p", policy, policy.init(jax.random.key(0)), {"seed": 0, "observation": "paper"})
+    track = str(track_io.save_track(ROAD, tmp_path / "road.json"))
+    grid = oracle.OracleGrid(Ts=(2, 3), sigmas=(0.3, 0.8))
+    along = compute_map.oracle_along(tmp_path / "p", track, num_samples=8, horizon=H, temperature=0.1, grid=grid)
+    steps = len(along["T"])
+    assert steps > 0 and all(len(along[k]) == steps for k in ("sigma_max", "oracle_T", "oracle_sigma_max", "curvature"))
+    assert set(along["oracle_T"]) <= {2.0, 3.0} and set(np.round(along["oracle_sigma_max"], 4)) <= {0.3, 0.8}
+    assert along["agreement"]["T"]["n"] == steps and along["agreement"]["mean_T"]["policy"] == pytest.approx(
+        float(np.mean(along["T"]))
+    )
+    compute_map.plot_compute_map(along, tmp_path / "map.png", "tiny")
+    assert (tmp_path / "map.png").stat().st_size > 10_000
+
+
+def test_agreement_is_a_correlation_and_a_mean_absolute_difference():
+    a = oracle.agreement([2, 4, 6, 8], [3, 5, 7, 9])
+    assert a["corr"] == pytest.approx(1.0) and a["mean_abs_diff"] == 1.0 and a["n"] == 4
+    assert oracle.agreement([5, 5, 5], [1, 2, 3])["corr"] is None  # a constant side has no correlation
