@@ -455,3 +455,25 @@ def test_sweep_end_to_end_on_two_tracks_and_two_points(track_files, policy_dir, 
     assert all(c["a_collides_only"] == 0 for c in alp["all_compared"])
     md = (tmp_path / "sweep" / "pareto.md").read_text()
     assert "### Risk of alp0-eval-alp against every fixed schedule" in md
+
+
+def test_evaluate_against_another_evaluation_reports_the_paired_risk(track_files, tmp_path, capsys):
+    from alpmbd.experiments import risk
+
+    base = ["evaluate", "--tracks", track_files, "--seeds", "2", "--batch", "3", *CLI_SIZES]
+    assert cli.main([*base, "--method", "vp", "--T", "3", "--out", str(tmp_path / "vp")]) == 0
+    capsys.readouterr()
+    argv = [*base, "--method", "lp", "--T", "3", "--sigma-max", "1", "--against", str(tmp_path / "vp")]
+    assert cli.main([*argv, "--out", str(tmp_path / "lp")]) == 0
+    line = next(s for s in capsys.readouterr().out.splitlines() if s.startswith("against vp:"))
+    assert "over 2 tracks" in line and "episodes only this collides" in line
+    summary = json.loads((tmp_path / "lp" / "summary.json").read_text())
+    mine = json.loads((tmp_path / "lp" / "episodes.json").read_text())["episodes"]
+    theirs = json.loads((tmp_path / "vp" / "episodes.json").read_text())["episodes"]
+    expected = risk.compare(mine, theirs)
+    got = summary["against"]["vp"]
+    assert got["difference"] == expected["difference"] and got["worst"] == expected["worst"]
+    assert got["scheduler"]["method"] == "vp"
+    other = ["evaluate", "--tracks", track_files, "--seeds", "1", *CLI_SIZES, "--method", "lp", "--T", "3"]
+    assert cli.main([*other, "--against", str(tmp_path / "vp"), "--out", str(tmp_path / "x")]) == 2
+    assert "has seeds=2, this evaluation seeds=1" in capsys.readouterr().err and not (tmp_path / "x").exists()

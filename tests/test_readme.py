@@ -31,3 +31,18 @@ def test_readme_adaptive_example_runs():
     assert policy.space.T_min <= int(info.T) <= policy.space.T_max
     assert policy.space.sigma_low <= float(info.sigma_max) <= policy.space.sigma_high
     assert int(namespace["state"].t) == 5
+
+
+def test_readme_guard_example_runs_after_the_adaptive_one():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    first = next(b for b in blocks if "AdaptiveController" in b)
+    guarded = next(b for b in blocks if "mpc.Guard" in b)
+    namespace: dict = {}
+    exec(compile(first, "README.md", "exec"), namespace)
+    exec(compile(guarded, "README.md", "exec"), namespace)
+    ctrl, state, plan = namespace["ctrl"], namespace["state"], namespace["plan"]
+    assert ctrl.guard == namespace["guard"] and ctrl.guard.T == 25
+    import jax
+
+    _, _, info = ctrl(jax.random.key(9), state, plan)
+    assert int(info.extra_T) in (0, 25)

@@ -161,6 +161,46 @@ def format_summary(payload: dict) -> str:
     )
 
 
+EPISODE_SETTINGS = ("tracks", "seeds", "seed", "num_samples", "horizon", "temperature")
+"""Settings two evaluations must share to be on the same episodes."""
+
+
+def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict:
+    """The ``summary.json`` payload of an ``alpmbd evaluate`` folder, with its ``episodes`` added.
+
+    Args:
+      path: the folder.
+      ours: the settings it must share (:data:`EPISODE_SETTINGS` of a config as a dict).
+      who: how errors name the run asking, e.g. ``"the sweep"``.
+
+    Raises:
+      InputError: unreadable files, other episode settings, or another number of episodes
+        than ``ours`` implies.
+    """
+    path = Path(path)
+    try:
+        summary, their = io.read_json(path / "summary.json"), io.read_json(path / "config.json")
+    except (OSError, ValueError):
+        raise validation.InputError(f"{path} holds an unreadable summary.json or config.json.") from None
+    for key in EPISODE_SETTINGS:
+        if their.get(key) != ours[key]:
+            raise validation.InputError(
+                f"the evaluation in {path} has {key}={their.get(key)!r}, {who} {key}={ours[key]!r}; "
+                f"evaluate it on {who}'s episodes."
+            )
+    expected = len(resolve_tracks(ours["tracks"])[0]) * ours["seeds"]
+    if summary.get("summary", {}).get("episodes") != expected:
+        raise validation.InputError(
+            f"the evaluation in {path} has {summary.get('summary', {}).get('episodes')} episodes, {who} "
+            f"{expected}; evaluate it on {who}'s episodes."
+        )
+    try:
+        summary["episodes"] = io.read_json(path / "episodes.json")["episodes"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise validation.InputError(f"{path} holds no readable episodes.json (alpmbd evaluate writes one).") from None
+    return summary
+
+
 # -- the experiment -------------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class EvaluateConfig:
@@ -192,6 +232,8 @@ class EvaluateConfig:
         (:class:`~alpmbd.experiments.oracle.BestOfScheduler`; compute ``k T``); None: one.
       oracle: the oracle scheduler (:mod:`alpmbd.experiments.oracle`) at ``oracle_tolerance``
         with ``oracle_probes`` probe solves per grid point.
+      against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
+        gets the risk of this controller against it (:func:`alpmbd.experiments.risk.compare`).
     """
 
     policy: str | None = None
@@ -217,8 +259,10 @@ class EvaluateConfig:
     oracle: bool = False
     oracle_tolerance: float = 0.1
     oracle_probes: int = 1
+    against: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "against", tuple(str(p) for p in self.against))
         given = [self.policy is not None, self.method is not None, bool(self.oracle)]
         if sum(given) != 1:
             names = "neither" if not any(given) else "more than one"
@@ -301,6 +345,8 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
     """
     scheduler = config.scheduler()
     track_list, groups = resolve_tracks(config.tracks)
+    ours = dataclasses.asdict(config)
+    comparators = {Path(p).name: read_evaluation(p, ours, "this evaluation") for p in config.against}
     out = Path(out)
     common.write_config(out, dataclasses.asdict(config))
     result = evaluate_episodes(
@@ -315,6 +361,10 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
         progress=progress,
     )
     payload = summary_payload(scheduler, result)
+    payload["against"] = {
+        name: {"scheduler": other["scheduler"], **risk.compare(result["episodes"], other["episodes"])}
+        for name, other in comparators.items()
+    }
     io.write_json(out / "episodes.json", {"method": scheduler.label, "episodes": result["episodes"]})
     io.write_json(out / "summary.json", payload)
     return payload
@@ -343,10 +393,19 @@ def _cmd(args: argparse.Namespace) -> int:
         best_of=args.best_of,
         oracle=args.oracle,
         oracle_tolerance=args.oracle_tolerance,
+        against=tuple(p for p in (args.against or "").split(",") if p),
     )
     out = common.out_dir(args, "evaluate")
     payload = run(config, out, progress=not args.quiet)
     print(format_summary(payload))
+    for name, c in payload["against"].items():
+        d, worst = c["difference"], c["worst"]
+        print(
+            f"against {name}: paired difference {common.format_interval(d, prefix='95% CI ')} over {d['n']} "
+            f"{c['unit']}s, worst episode {'n/a' if worst is None else format(worst['difference'], '+.2f')}, "
+            f"worst 10% {_num(c['tail_mean'], '+.2f')}, episodes only this collides {c['a_collides_only']}, "
+            f"only {name} collides {c['b_collides_only']}"
+        )
     if payload["sealed"]:
         print(f"note: {payload['sealed']}")
     print(f"results: {out / 'summary.json'}, {out / 'episodes.json'}")
@@ -433,6 +492,12 @@ def add_subcommand(subparsers) -> None:
     )
     p.add_argument(
         "--oracle-tolerance", type=float, default=0.1, help="the oracle's relative tolerance in [0, 1) [0.1]"
+    )
+    p.add_argument(
+        "--against",
+        default=None,
+        metavar="DIR,...",
+        help="alpmbd evaluate folders on the same episodes: the risk of this controller against each",
     )
     add_guard_args(p)
     add_sampler_args(p)

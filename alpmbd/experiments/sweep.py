@@ -90,7 +90,7 @@ def grid_points(grid: Grid) -> tuple[GridPoint, ...]:
 COMPARED = ("tracks", "seeds", "seed", "quick", "num_samples", "horizon", "temperature", "batch", "latency_calls")
 """Settings a resumed folder must share with the run (every one but ``policies`` and ``retime``)."""
 
-EPISODE_SETTINGS = ("tracks", "seeds", "seed", "num_samples", "horizon", "temperature")
+EPISODE_SETTINGS = evaluate.EPISODE_SETTINGS
 """Settings an ``alpmbd evaluate`` folder given to ``--policies`` must share with the sweep."""
 
 
@@ -171,29 +171,7 @@ def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
     """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now)."""
     path = Path(folder)
     if (path / "summary.json").is_file() and (path / "config.json").is_file():
-        try:
-            summary, their = io.read_json(path / "summary.json"), io.read_json(path / "config.json")
-        except (OSError, ValueError):
-            raise validation.InputError(f"{path} holds an unreadable summary.json or config.json.") from None
-        ours = dataclasses.asdict(config)
-        for key in EPISODE_SETTINGS:
-            if their.get(key) != ours[key]:
-                raise validation.InputError(
-                    f"the evaluation in {path} has {key}={their.get(key)!r}, the sweep {key}={ours[key]!r}; "
-                    "evaluate it on the sweep's episodes."
-                )
-        expected = len(evaluate.resolve_tracks(config.tracks)[0]) * config.seeds
-        if summary.get("summary", {}).get("episodes") != expected:
-            raise validation.InputError(
-                f"the evaluation in {path} has {summary.get('summary', {}).get('episodes')} episodes, the sweep "
-                f"{expected}; evaluate it on the sweep's episodes."
-            )
-        try:
-            summary["episodes"] = io.read_json(path / "episodes.json")["episodes"]
-        except (OSError, ValueError, KeyError, TypeError):
-            raise validation.InputError(
-                f"{path} holds no readable episodes.json (alpmbd evaluate writes one)."
-            ) from None
+        summary = evaluate.read_evaluation(path, dataclasses.asdict(config), "the sweep")
         return {
             "kind": "evaluated",
             "path": provenance.portable_path(path),
