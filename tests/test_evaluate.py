@@ -477,3 +477,28 @@ def test_evaluate_against_another_evaluation_reports_the_paired_risk(track_files
     other = ["evaluate", "--tracks", track_files, "--seeds", "1", *CLI_SIZES, "--method", "lp", "--T", "3"]
     assert cli.main([*other, "--against", str(tmp_path / "vp"), "--out", str(tmp_path / "x")]) == 2
     assert "has seeds=2, this evaluation seeds=1" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_the_sweep_places_oracle_and_best_of_k_evaluations(track_files, tmp_path, monkeypatch):
+    from alpmbd.experiments import oracle
+
+    monkeypatch.setattr(sweep, "QUICK_GRID", sweep.Grid(lp_sigmas=(1.0,), lp_Ts=(3,), vp_Ts=(), baselines=()))
+    folders = []
+    for name, kwargs in (
+        ("oracle", {"oracle": True}),
+        ("best", {"method": "lp", "T": 3, "sigma_max": 1.0, "best_of": 2}),
+    ):
+        config = evaluate.EvaluateConfig(tracks=track_files, oracle_tolerance=0.1, **kwargs, **SIZES)
+        if name == "oracle":  # a tiny grid for the test's speed, the rest as the command builds it
+            grid = oracle.OracleGrid(Ts=(2, 3), sigmas=(0.3,))
+            monkeypatch.setattr(evaluate.EvaluateConfig, "oracle_grid", lambda self, g=grid: g)
+        evaluate.run(config, tmp_path / name, progress=False)
+        folders.append(str(tmp_path / name))
+    config = sweep.SweepConfig(tracks=track_files, quick=True, policies=tuple(folders), **SIZES)
+    payload = sweep.run(config, tmp_path / "sweep", progress=False)
+    md = (tmp_path / "sweep" / "pareto.md").read_text()
+    assert "T in [2, 3], sigma_max in [0.3], tolerance 0.1" in md and "T=3, sigma_max=1, best of 2" in md
+    kinds = {p["name"]: p["kind"] for p in payload["target"]["policies"]}
+    assert kinds == {"alp0-oracle": "oracle", "alp1-best": "best_of"}
+    assert payload["target"]["headroom"]["oracle"] == "alp0-oracle"
+    assert (tmp_path / "sweep" / "pareto.png").stat().st_size > 10_000

@@ -346,6 +346,10 @@ def _params_text(row: dict) -> str:
     s = row["scheduler"]
     if s["kind"] == "fixed":
         return ", ".join(f"{k}={v:g}" for k, v in s["params"].items()) or "-"
+    if s["kind"] == "best_of":
+        return ", ".join([f"T={s['T']}", *(f"{k}={v:g}" for k, v in s["params"].items()), f"best of {s['k']}"])
+    if s["kind"] == "oracle":
+        return f"T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g}"
     seed = s.get("seed")
     return f"{Path(s['path']).name}" + ("" if seed is None else f" (seed {seed})")
 
