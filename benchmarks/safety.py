@@ -5,8 +5,9 @@ Prints one JSON object with, for the vehicle task (``N = 100``, ``H = 50``, the 
 given):
 
 * ``alp_step``: one ALP-MBD control step without and with the guard, at the start of a free
-  road (the guard checks and does not fire) and with an obstacle dead ahead (it fires and
-  re-solves), medians after compile, and the ratios to the unguarded step;
+  road (the guard checks and does not fire) and with an obstacle dead ahead (where it fires
+  on the share ``fired_share`` of the timed keys and re-solves), medians after compile, and
+  the ratios to the unguarded step;
 * ``oracle_step``: one oracle step (probes included) at the start of the S track, with 1
   and 2 probes per grid point, against one LP-MBD step at ``T = 17`` (baseline), and the
   probe levels per step;
@@ -67,14 +68,15 @@ def main() -> None:
         for label, g in (("no_guard", None), ("guard", guard)):
             ctrl = AdaptiveController(task, config, scheduler.policy, scheduler.params, guard=g)
             plan = ctrl.initial_plan()
-            _, _, info = ctrl(keys[0], state, plan)
+            ctrl(keys[0], state, plan)  # compile
             calls = iter(range(args.repeats + 2))
 
             def call(c=ctrl, p=plan, s=state, it=calls):
                 return jax.block_until_ready(c(keys[1 + next(it) % (len(keys) - 1)], s, p)[0])
 
             row[label] = median_ms(call, args.repeats)
-            row[label]["fired"] = bool(int(info.extra_T) > 0)
+            fired = [int(ctrl(keys[1 + i % (len(keys) - 1)], state, plan)[2].extra_T) > 0 for i in range(args.repeats)]
+            row[label]["fired_share"] = float(np.mean(fired))  # of calls with the timed keys
         row["ratio_guard_to_no_guard"] = row["guard"]["median_ms"] / row["no_guard"]["median_ms"]
         steps[name] = row
     out["alp_step"] = steps

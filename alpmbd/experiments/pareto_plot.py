@@ -9,9 +9,9 @@ Three panels:
    spans the front and the candidates (with a margin); points below it are drawn as
    triangles on its lower edge and named in the caption, so one poor schedule does not
    squash the rest. A point with a collision gets a red cross;
-3. every candidate's paired difference to each fixed point (candidate minus fixed, mean
-   and 95% Student-t interval, from the target check) against that point's mean ``T``:
-   above zero, the candidate did better on the same episodes.
+3. every candidate's paired difference to each fixed point on the reward axis (candidate
+   minus fixed, mean and 95% Student-t interval, from the target check) against that
+   point's mean ``T``: above zero, the candidate did better on the same episodes.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def _label(row: dict) -> str:
         return "oracle"
     if s.get("kind") == "best_of":
         return f"{s['method']} T{s['T']} best of {s['k']}"
-    return Path(s.get("path") or row["name"]).name
+    return Path(s.get("path") or row["name"]).name + (" + guard" if s.get("guard") else "")
 
 
 def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) -> None:
@@ -166,7 +166,11 @@ def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) ->
     policies = (target or {}).get("policies", [])
     for i, p in enumerate(policies):
         c = colour.get(p["name"], CANDIDATE_COLOURS[i % len(CANDIDATE_COLOURS)])
-        pts = [q for q in p.get("all_compared", []) if q["difference"]["mean"] is not None and q["mean_T"] is not None]
+        pts = [
+            q
+            for q in p.get("all_compared", [])
+            if q["difference"]["mean"] is not None and q["mean_T"] is not None and q["name"] not in below
+        ]  # the fixed points on the reward axis: those near the decision
         pts.sort(key=lambda q: q["mean_T"])
         for j, q in enumerate(pts):
             d = q["difference"]
