@@ -1,7 +1,8 @@
 """Apply the guard study's rule to its folders (on `val` only) and write `choice.json`.
 
-The rule, fixed before the study's results were read: the highest mean validation reward among the
-guarded runs, ties within 0.05 going to the lower mean T; the unguarded run is listed beside them.
+The rule: the highest mean validation reward among the guarded runs, ties within 0.05 going to the
+lower mean T; the unguarded run is listed beside them. It was written after a first run of this study
+(the same numbers) had been read, so the choice is made on val, but not blind.
 """
 
 import json

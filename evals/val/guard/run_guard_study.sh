@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The guard's settings, chosen on the 50 validation tracks: the shipped policy without a guard, and with
 # guards at threshold -1.5 and fallback sigma_max 0.3 / 0.5 / 0.8, and at thresholds -1 and -2 with 0.5
-# (fallback T 25 throughout). `choose_guard.py` then applies the rule fixed before the study was read:
+# (fallback T 25 throughout). `choose_guard.py` then applies its rule (written after a first, identical run had been read):
 # the highest mean validation reward, ties within 0.05 going to the lower mean T. Run from the
 # repository root, with nothing else running (the ms/step columns are measured).
 set -euo pipefail
