@@ -88,12 +88,12 @@ def summarize(records: Sequence[dict]) -> dict:
         return float(np.mean(vals)) if vals else None
 
     rewards = {(r["track_index"], r["seed"]): r["reward"] for r in records if r["reward"] is not None}
-    several = len({t for t, _ in rewards}) < len(rewards)
+    samples, unit = risk.units(rewards)
     tail = risk.episode_risk(records)
     return {
         "episodes": n,
-        "reward": common.t_interval(risk.per_track_mean(rewards) if several else list(rewards.values())),
-        "reward_unit": "track" if several else "episode",
+        "reward": common.t_interval(samples),
+        "reward_unit": unit,
         "worst_reward": tail["worst"],
         "worst_episode": tail["worst_episode"],
         "tail_mean_reward": tail["tail_mean"],

@@ -190,17 +190,19 @@ def best_of_k_episode(
 
 def agreement(chosen: Sequence[float], reference: Sequence[float]) -> dict:
     """How a scheduler's per-step choices follow the oracle's at the same states: ``{"corr", "mean_abs_diff", "n"}``
-    (Pearson correlation; None when either side is constant)."""
+    (Pearson correlation, :func:`alpmbd.experiments.adaptive_run.correlation`; None when either side is constant)."""
     import numpy as np
+
+    from alpmbd.experiments.adaptive_run import correlation
 
     a, b = np.asarray(chosen, np.float64), np.asarray(reference, np.float64)
     keep = np.isfinite(a) & np.isfinite(b)
     a, b = a[keep], b[keep]
-    if a.size < 2 or a.std() == 0 or b.std() == 0:
-        corr = None
-    else:
-        corr = float(np.corrcoef(a, b)[0, 1])
-    return {"corr": corr, "mean_abs_diff": float(np.mean(np.abs(a - b))) if a.size else None, "n": int(a.size)}
+    return {
+        "corr": correlation(a, b),
+        "mean_abs_diff": float(np.mean(np.abs(a - b))) if a.size else None,
+        "n": int(a.size),
+    }
 
 
 # -- as schedulers of the batched evaluation ------------------------------------------------------

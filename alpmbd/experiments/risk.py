@@ -54,6 +54,14 @@ def per_track_mean(pairs: dict[tuple[int, int], float]) -> list[float]:
     return [float(np.mean(xs)) for xs in tracks.values()]
 
 
+def units(values: dict[tuple[int, int], float], by_track: bool = True) -> tuple[list[float], str]:
+    """``({(track, seed): x} -> (samples, unit))``: a track's seeds averaged when some track has several
+    (unit ``"track"``), else the episodes themselves (``"episode"``)."""
+    if by_track and len({t for t, _ in values}) < len(values):
+        return per_track_mean(values), "track"
+    return [values[k] for k in sorted(values)], "episode"
+
+
 def episode_risk(records: Sequence[dict]) -> dict:
     """``{"worst", "worst_episode", "tail_mean"}`` of one controller's episode rewards (None without any)."""
     finite = [r for r in records if r["reward"] is not None]
@@ -87,14 +95,13 @@ def compare(a: Sequence[dict], b: Sequence[dict], level: float = 0.95, by_track:
         for k in shared
         if ea[k]["reward"] is not None and eb[k]["reward"] is not None
     }
-    several = by_track and len({t for t, _ in diffs}) < len(diffs)
-    units = per_track_mean(diffs) if several else [diffs[k] for k in sorted(diffs)]
+    samples, unit = units(diffs, by_track)
     worst_key = min(diffs, key=lambda k: diffs[k]) if diffs else None
     a_col = {k for k in shared if ea[k]["collision_steps"] > 0}
     b_col = {k for k in shared if eb[k]["collision_steps"] > 0}
     return {
-        "difference": common.t_interval(units, level),
-        "unit": "track" if several else "episode",
+        "difference": common.t_interval(samples, level),
+        "unit": unit,
         "episodes": len(diffs),
         "worst": None
         if worst_key is None
