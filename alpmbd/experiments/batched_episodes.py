@@ -228,6 +228,18 @@ def _planned_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps:
     return jax.jit(jax.vmap(one))
 
 
+@functools.lru_cache(maxsize=8)
+def _episode_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, scheduler):
+    """``jit(vmap)``: ``(tracks (B, ...), keys (B,)) -> reduced episodes`` of a scheduler that drives whole episodes
+    (``scheduler.episode_fn``: the look-ahead oracle, :mod:`alpmbd.experiments.lookahead_oracle`)."""
+    episode = scheduler.episode_fn(task, config, num_steps)
+
+    def one(data, key):
+        return _reduce(episode(task.reset(track=data), key), keep_states=False)
+
+    return jax.jit(jax.vmap(one))
+
+
 def _planned_latency(task, scheduler, config, track, used_T: list[int], calls: int, seed: int) -> dict[int, dict]:
     """``{T: row}`` of a self-planning scheduler: best-of-K's whole compiled step; the oracle's applied solve
     at every used ``T`` (plus its whole step, probes included, under the key ``-1``)."""
@@ -439,6 +451,8 @@ def evaluate_episodes(
         extra: tuple = (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
     elif hasattr(scheduler, "plan_fn"):
         runner, extra = _planned_runner(task, config, num_steps, scheduler), ()
+    elif hasattr(scheduler, "episode_fn"):
+        runner, extra = _episode_runner(task, config, num_steps, scheduler), ()
     else:
         runner = _policy_runner(task, config, num_steps, scheduler.policy, scheduler.guard)
         extra = (scheduler.params,)
@@ -462,7 +476,16 @@ def evaluate_episodes(
 
     used_T = sorted({int(T) for T in outputs["T"][outputs["valid"]]})
     t0 = time.perf_counter()
-    if hasattr(scheduler, "plan_fn"):
+    if hasattr(scheduler, "episode_fn"):  # drives whole episodes by itself: the applied solve at each used T
+        latency = {
+            T: {
+                "median_ms": scheduler.applied_latency(task, config, _index(stacked, 0), T, latency_calls, seed),
+                "calls": latency_calls,
+                "source": "measured (the applied solve)",
+            }
+            for T in used_T
+        }
+    elif hasattr(scheduler, "plan_fn"):
         latency = _planned_latency(task, scheduler, config, _index(stacked, 0), used_T, latency_calls, seed)
     else:
         latency = _measure_latency(task, scheduler, config, stacked, outputs, episodes, used_T, latency_calls, seed)

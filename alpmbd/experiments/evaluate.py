@@ -39,6 +39,7 @@ import numpy as np
 from alpmbd import io, methods, mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
 from alpmbd.experiments import common, risk, track_sets
+from alpmbd.experiments import lookahead_oracle as lookahead_lib
 from alpmbd.experiments import oracle as oracle_lib
 from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
     DEFAULT_BATCH,
@@ -137,7 +138,8 @@ def describe_point(payload: dict) -> str:
         params = "".join(f", {k}={v:g}" for k, v in s["params"].items())
         return f"{payload['method']} (T={s['T']}{params})"
     if s["kind"] == "oracle":
-        return f"{payload['method']} (T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g})"
+        how = "" if s.get("outcome") is None else f", {s['outcome']} every {s['segment']} steps"
+        return f"{payload['method']} (T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g}{how})"
     seed = "" if s.get("seed") is None else f", seed {s['seed']}"
     return f"{payload['method']} ({Path(s['path']).name}{seed})"
 
@@ -160,6 +162,9 @@ def format_summary(payload: dict) -> str:
         f"{_num(s['mean_ms_per_step'], '.2f')} ms/step (measured), {payload['wall_s']['total']:.1f} s wall"
     )
 
+
+ORACLE_OUTCOMES = ("plan", "lookahead")
+"""What ``--oracle`` judges a choice by (:class:`EvaluateConfig`)."""
 
 EPISODE_SETTINGS = ("tracks", "seeds", "seed", "num_samples", "horizon", "temperature")
 """Settings two evaluations must share to be on the same episodes."""
@@ -230,8 +235,12 @@ class EvaluateConfig:
         chosen on ``val``, :data:`~alpmbd.experiments.batched_episodes.GUARD_THRESHOLD`).
       best_of: ``method`` only: ``k >= 2`` solves per step, the best plan applied
         (:class:`~alpmbd.experiments.oracle.BestOfScheduler`; compute ``k T``); None: one.
-      oracle: the oracle scheduler (:mod:`alpmbd.experiments.oracle`) at ``oracle_tolerance``
-        with ``oracle_probes`` probe solves per grid point.
+      oracle: an oracle scheduler at ``oracle_tolerance`` with ``oracle_probes`` probes per grid point.
+      oracle_outcome: what the oracle judges a choice by: ``plan`` (one solve's planning reward,
+        :mod:`alpmbd.experiments.oracle`) or ``lookahead`` (the task reward of ``oracle_window``
+        closed-loop steps, a choice per ``oracle_segment`` steps,
+        :mod:`alpmbd.experiments.lookahead_oracle`).
+      oracle_segment, oracle_window: the look-ahead oracle's segment and window (steps).
       against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
         gets the risk of this controller against it (:func:`alpmbd.experiments.risk.compare`).
     """
@@ -259,6 +268,9 @@ class EvaluateConfig:
     oracle: bool = False
     oracle_tolerance: float = 0.1
     oracle_probes: int = 1
+    oracle_outcome: str = "plan"
+    oracle_segment: int = 20
+    oracle_window: int = 40
     against: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -274,6 +286,7 @@ class EvaluateConfig:
             if self.method is None:
                 raise validation.InputError("--best-of applies to --method, not to --policy or --oracle.")
             validation.check_int_at_least("best-of k", self.best_of, 2)
+        validation.check_choice("oracle outcome", self.oracle_outcome, ORACLE_OUTCOMES)
         if self.oracle:
             self.oracle_grid()  # checks the tolerance and probes
         schedule_options = (self.T, self.sigma_max, self.beta0, self.beta1)
@@ -305,8 +318,15 @@ class EvaluateConfig:
         if self.method is not None:
             self.scheduler()  # checks the schedule parameters
 
-    def oracle_grid(self) -> oracle_lib.OracleGrid:
-        """The oracle's grid (default choices) at this config's tolerance and probe count."""
+    def oracle_grid(self) -> oracle_lib.OracleGrid | lookahead_lib.LookaheadGrid:
+        """The oracle's grid (default choices) at this config's outcome, tolerance, probes (and segment, window)."""
+        if self.oracle_outcome == "lookahead":
+            return lookahead_lib.LookaheadGrid(
+                probes=self.oracle_probes,
+                segment=self.oracle_segment,
+                window=self.oracle_window,
+                tolerance=self.oracle_tolerance,
+            )
         return oracle_lib.OracleGrid(probes=self.oracle_probes, tolerance=self.oracle_tolerance)
 
     def policy_guard(self) -> mpc.Guard | None:
@@ -324,6 +344,8 @@ class EvaluateConfig:
             )
         if self.oracle:
             config = sampler_lib.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature)
+            if self.oracle_outcome == "lookahead":
+                return lookahead_lib.LookaheadOracleScheduler(self.oracle_grid(), config)
             return oracle_lib.OracleScheduler(self.oracle_grid(), config)
         params = {"sigma_max": self.sigma_max, "beta0": self.beta0, "beta1": self.beta1}
         T = DEFAULT_T if self.T is None else self.T
@@ -393,6 +415,10 @@ def _cmd(args: argparse.Namespace) -> int:
         best_of=args.best_of,
         oracle=args.oracle,
         oracle_tolerance=args.oracle_tolerance,
+        oracle_probes=args.oracle_probes,
+        oracle_outcome=args.oracle_outcome,
+        oracle_segment=args.oracle_segment,
+        oracle_window=args.oracle_window,
         against=tuple(p for p in (args.against or "").split(",") if p),
     )
     out = common.out_dir(args, "evaluate")
@@ -492,6 +518,19 @@ def add_subcommand(subparsers) -> None:
     )
     p.add_argument(
         "--oracle-tolerance", type=float, default=0.1, help="the oracle's relative tolerance in [0, 1) [0.1]"
+    )
+    p.add_argument(
+        "--oracle-outcome",
+        default="plan",
+        help="what the oracle judges a choice by: plan (one solve's planning reward) or lookahead "
+        "(the task reward of closed-loop probes) [plan]",
+    )
+    p.add_argument("--oracle-probes", type=int, default=1, help="the oracle's probes per grid point, >= 1 [1]")
+    p.add_argument(
+        "--oracle-segment", type=int, default=20, help="lookahead: steps each choice is applied for, >= 1 [20]"
+    )
+    p.add_argument(
+        "--oracle-window", type=int, default=40, help="lookahead: closed-loop steps a probe runs, >= segment [40]"
     )
     p.add_argument(
         "--against",

@@ -349,7 +349,8 @@ def _params_text(row: dict) -> str:
     if s["kind"] == "best_of":
         return ", ".join([f"T={s['T']}", *(f"{k}={v:g}" for k, v in s["params"].items()), f"best of {s['k']}"])
     if s["kind"] == "oracle":
-        return f"T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g}"
+        how = "" if s.get("outcome") is None else f", {s['outcome']} every {s['segment']} steps"
+        return f"T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g}{how}"
     seed = s.get("seed")
     return f"{Path(s['path']).name}" + ("" if seed is None else f" (seed {seed})")
 
