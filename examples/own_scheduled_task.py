@@ -10,6 +10,10 @@ trains a policy over ``(T, sigma_max)``, and :class:`~alpmbd.adaptive.AdaptiveCo
 drives an episode with it (policy forward pass + LP-MBD solve in one compiled step).
 
     python examples/own_scheduled_task.py [--iterations 10] [--w-T 2.0] [--seed 0]
+
+The one line ``register_task("park", ...)`` below also makes the task trainable from the CLI::
+
+    alpmbd train --import examples/own_scheduled_task.py --task park --task-option max_steps=30
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from alpmbd import mpc, sampler
 from alpmbd.adaptive import AdaptiveController, PolicyConfig, SchedulerEnv, SchedulerPolicy, ppo
 from alpmbd.adaptive.spaces import ALPSpace
 from alpmbd.tasks.base import SchedulableTask
+from alpmbd.tasks.registry import register_task
 
 
 class State(NamedTuple):
@@ -83,6 +88,9 @@ class ParkTask:
         return (state.t / self.max_steps)[None].astype(jnp.float32)
 
 
+
+register_task("park", ParkTask, options=ParkTask, description="a point mass parking at the origin", replace=True)
+
 def main(argv: list[str] | None = None) -> dict:
     """Train a scheduler on :class:`ParkTask` and drive one episode with it; returns the numbers."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -108,11 +116,9 @@ def main(argv: list[str] | None = None) -> dict:
     )
 
     state = ppo.init_state(env, policy, config)
-    iteration = jax.jit(ppo.make_iteration(env, policy, config))
     evaluate = jax.jit(lambda p: ppo.evaluate_policy(env, policy, p, jax.random.PRNGKey(7), 8, 40))
     before = [float(x) for x in evaluate(state.params)]
-    for _ in range(config.iterations):
-        state, metrics = iteration(state)
+    state = ppo.train(env, policy, config, state=state, progress=True, desc="train ParkTask")
     after = [float(x) for x in evaluate(state.params)]
     for label, (reward, task_reward, T) in (("untrained", before), ("trained", after)):
         print(

@@ -178,11 +178,9 @@ def test_tiny_ppo_improves_the_augmented_return():
     env, policy = _easy_setup(w_T=1.0)
     config = ppo.PPOConfig(num_envs=4, num_steps=32, iterations=15, minibatches=4, epochs=8, learning_rate=1e-2)
     state = ppo.init_state(env, policy, config)
-    iteration = jax.jit(ppo.make_iteration(env, policy, config))
     evaluate = jax.jit(lambda p: ppo.evaluate_policy(env, policy, p, jax.random.PRNGKey(7), 4, 64))
     r0, _, T0 = (float(x) for x in evaluate(state.params))
-    for _ in range(config.iterations):
-        state, metrics = iteration(state)
+    state = ppo.train(env, policy, config, state=state)
     r1, _, T1 = (float(x) for x in evaluate(state.params))
     assert int(state.iteration) == config.iterations
     assert T1 < T0 - 1.0, (T0, T1)
@@ -390,9 +388,10 @@ def test_tiny_ppo_with_the_squash_clips_nothing_and_its_bonus_is_the_applied_ent
     policy = SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(8,)))
     config = ppo.PPOConfig(num_envs=4, num_steps=8, iterations=2, minibatches=2, epochs=1)
     state = jax.jit(lambda: ppo.init_state(env, policy, config))()  # one compile beats eager dispatch
-    iteration = jax.jit(ppo.make_iteration(env, policy, config))
-    for _ in range(config.iterations):
-        state, m = iteration(state)
+    seen = []
+    state = ppo.train(env, policy, config, state=state, on_iteration=lambda s, m: seen.append(m))
+    assert len(seen) == config.iterations
+    for m in seen:
         assert int(m.num_clipped) == 0
         assert 0.05 <= float(m.sigma_max) <= 3.0 and 2.0 <= float(m.T) <= 6.0
         assert all(np.isfinite(float(x)) for x in (m.policy_loss, m.value_loss, m.entropy, m.approx_kl))
@@ -412,3 +411,43 @@ def test_tiny_ppo_with_the_squash_clips_nothing_and_its_bonus_is_the_applied_ent
     _, (_, _, ent, kl) = ppo.ppo_loss(policy, config, state.params, batch)
     assert float(ent) == pytest.approx(float(jnp.mean(space.entropy(d))), rel=1e-6)
     assert abs(float(ent) - float(jnp.mean(D.entropy(d)))) > 0.5 and abs(float(kl)) < 1e-6
+
+
+def _gate_setup(iterations: int):
+    from alpmbd.tasks.point_gate import PointGateTask
+
+    task = PointGateTask()
+    space = ALPSpace(T_min=2, T_max=4, sigma_init=1.0)
+    env = SchedulerEnv(task, mpc.MPCConfig(horizon=5, sampler=sampler.SamplerConfig(num_samples=8)), space)
+    policy = SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(8,)))
+    config = ppo.PPOConfig(num_envs=2, num_steps=4, iterations=iterations, minibatches=2, epochs=1)
+    return env, policy, config
+
+
+def test_ppo_train_saves_on_schedule_and_a_resumed_run_equals_an_uninterrupted_one():
+    env, policy, config = _gate_setup(iterations=3)
+    saved = []
+    whole = ppo.train(env, policy, config, save=lambda s: saved.append(int(s.iteration)), save_every=2)
+    assert saved == [2, 3] and int(whole.iteration) == 3  # every 2 iterations, and after the last
+    half = ppo.train(env, policy, config, until=1)
+    assert int(half.iteration) == 1
+    resumed = ppo.train(env, policy, config, state=half)
+    for a, b in zip(jax.tree_util.tree_leaves(whole), jax.tree_util.tree_leaves(resumed), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_ppo_train_saves_what_ran_when_interrupted_and_re_raises():
+    env, policy, config = _gate_setup(iterations=4)
+    saved = []
+
+    def stop_at_two(state, metrics):
+        if int(state.iteration) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        ppo.train(
+            env, policy, config, save=lambda s: saved.append(int(s.iteration)), save_every=3, on_iteration=stop_at_two
+        )
+    assert saved == [2]
+    with pytest.raises(InputError, match="save_every"):
+        ppo.train(env, policy, config, save_every=0)

@@ -92,12 +92,11 @@ def test_the_same_env_and_ppo_train_a_scheduler_on_it():
     policy = SchedulerPolicy(space, PolicyConfig.for_task(TASK, hidden=(32, 32)))
     config = ppo.PPOConfig(num_envs=8, num_steps=16, iterations=8, minibatches=4, epochs=4, learning_rate=1e-2)
     state = ppo.init_state(env, policy, config)
-    iteration = jax.jit(ppo.make_iteration(env, policy, config))
     evaluate = jax.jit(lambda p: ppo.evaluate_policy(env, policy, p, jax.random.PRNGKey(7), 8, 48))
     r0, _, T0 = (float(x) for x in evaluate(state.params))
-    for _ in range(config.iterations):
-        state, metrics = iteration(state)
-        assert isinstance(metrics.task_metrics_sum, PointGateMetrics)
+    seen = []
+    state = ppo.train(env, policy, config, state=state, on_iteration=lambda s, m: seen.append(m.task_metrics_sum))
+    assert len(seen) == config.iterations and all(isinstance(m, PointGateMetrics) for m in seen)
     r1, _, T1 = (float(x) for x in evaluate(state.params))
     assert r1 > r0 + 0.1, (r0, r1)
     assert T1 < T0 - 0.5, (T0, T1)

@@ -135,11 +135,9 @@ def test_tiny_ppo_on_random_tracks_improves_the_augmented_return():
     policy = SchedulerPolicy(space, PolicyConfig.for_task(task, hidden=(32, 32)))
     config = ppo.PPOConfig(num_envs=4, num_steps=32, iterations=15, minibatches=4, epochs=8, learning_rate=1e-2)
     state = ppo.init_state(env, policy, config)
-    iteration = jax.jit(ppo.make_iteration(env, policy, config))
     evaluate = jax.jit(lambda p: ppo.evaluate_policy(env, policy, p, jax.random.PRNGKey(7), 4, 64))
     r0, _, T0 = (float(x) for x in evaluate(state.params))
-    for _ in range(config.iterations):
-        state, _ = iteration(state)
+    state = ppo.train(env, policy, config, state=state)
     r1, _, T1 = (float(x) for x in evaluate(state.params))
     assert T1 < T0 - 1.0, (T0, T1)
     assert r1 > r0 + 0.08, (r0, r1)
@@ -165,7 +163,7 @@ def test_train_config_names_the_bad_field_of_a_track_file(tmp_path):
         ts.TrainConfig(track=str(path))
     good = tmp_path / "good.json"
     track_io.save_track(tracks.S_TRACK, good)
-    task = ts.TrainConfig(track=str(good)).task()
+    task = ts.TrainConfig(track=str(good)).make_task()
     assert task.track == tracks.S_TRACK and not task.train_tracks
     assert math.isclose(task.track.length, tracks.S_TRACK.length)
 

@@ -57,6 +57,23 @@ def observation_kind(meta: dict) -> str:
     return str(train.get("observation", "paper")) if isinstance(train, dict) else "paper"
 
 
+def policy_task(meta: dict) -> str:
+    """The task a saved policy was trained on: ``meta["task"]``, else ``vehicle`` (every policy written before
+    the field existed was trained on the vehicle)."""
+    task = meta.get("task")
+    return task if isinstance(task, str) else "vehicle"
+
+
+def check_policy_task(meta: dict, directory: str | Path, task: str) -> None:
+    """Refuse, in one sentence, a policy trained on another task than ``task``."""
+    own = policy_task(meta)
+    if own != task:
+        raise InputError(
+            f"the policy in {directory} was trained on task {own!r}, not {task!r}; a scheduler reads its own "
+            "task's observation, so it cannot schedule another task."
+        )
+
+
 def save_policy(directory: str | Path, policy: SchedulerPolicy, params: Any, meta: dict) -> None:
     """Write ``policy.npz`` and ``policy.json`` (``meta``: training config, seed, iteration...)."""
     directory = Path(directory)
@@ -72,12 +89,15 @@ def save_policy(directory: str | Path, policy: SchedulerPolicy, params: Any, met
     )
 
 
-def load_policy(directory: str | Path, expect_kind: str | None = None) -> tuple[SchedulerPolicy, Any, dict]:
+def load_policy(
+    directory: str | Path, expect_kind: str | None = None, expect_task: str | None = None
+) -> tuple[SchedulerPolicy, Any, dict]:
     """Read a saved policy folder; returns ``(policy, params, policy.json payload)``.
 
     Raises:
-      InputError: missing/corrupt files, another format, non-finite parameters, or another
-        scheduler kind than ``expect_kind``.
+      InputError: missing/corrupt files, another format, non-finite parameters, another
+        scheduler kind than ``expect_kind``, or another task than ``expect_task``
+        (:func:`check_policy_task`).
     """
     directory = Path(directory)
     meta = checkpoint.load_json(directory / "policy.json")
@@ -88,6 +108,8 @@ def load_policy(directory: str | Path, expect_kind: str | None = None) -> tuple[
         config = policy_config_from_dict(meta["policy"])
     except (KeyError, TypeError) as err:
         raise InputError(f"{directory / 'policy.json'} lacks a valid space/policy entry ({err}).") from None
+    if expect_task is not None:
+        check_policy_task(meta, directory, expect_task)
     if expect_kind is not None and space.kind != expect_kind:
         raise InputError(f"policy in {directory} is a {space.kind} scheduler, expected {expect_kind}.")
     policy = SchedulerPolicy(space, config)

@@ -17,6 +17,7 @@ iteration counter), so a checkpoint of it resumes training exactly.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
@@ -280,3 +281,71 @@ def evaluate_policy(env: SchedulerEnv, policy: SchedulerPolicy, params: Any, key
 
     _, (r, task_r, T) = jax.lax.scan(one, env_state, jax.random.split(k_act, num_steps))
     return jnp.mean(r), jnp.mean(task_r), jnp.mean(T.astype(jnp.float32))
+
+
+def train(
+    env: SchedulerEnv,
+    policy: SchedulerPolicy,
+    config: PPOConfig,
+    *,
+    state: TrainState | None = None,
+    until: int | None = None,
+    save: Callable[[TrainState], None] | None = None,
+    save_every: int = 5,
+    on_iteration: Callable[[TrainState, IterationMetrics], None] | None = None,
+    progress: bool = False,
+    desc: str = "ppo",
+) -> TrainState:
+    """The PPO training loop: iterations of :func:`make_iteration` (one ``jit``) until ``config.iterations``.
+
+    Args:
+      env: the environment of any :class:`~alpmbd.tasks.base.SchedulableTask`.
+      policy: the scheduler policy (its action space is ``env``'s).
+      config: the PPO settings (``iterations`` is the run's total).
+      state: resume from this state (a loaded checkpoint; None: :func:`init_state`). Every
+        iteration depends only on the state before it, so a resumed run equals an uninterrupted one.
+      until: stop after this many iterations in all (None: ``config.iterations``), as if interrupted.
+      save: called with the state every ``save_every`` iterations, after the last one and when
+        interrupted (Ctrl-C, then re-raised) if iterations ran since the last call: write the
+        checkpoint here.
+      save_every: iterations between ``save`` calls, >= 1.
+      on_iteration: called with ``(state, metrics)`` after every iteration (host-side: curves, logs).
+      progress: a tqdm bar over the iterations (mean ``T``, ``sigma_max`` and episode return).
+
+    Returns:
+      The final :class:`TrainState`.
+    """
+    from tqdm import tqdm
+
+    validation.check_int_at_least("save_every", save_every, 1)
+    if state is None:
+        state = init_state(env, policy, config)
+    total = config.iterations if until is None else min(int(until), config.iterations)
+    iteration = jax.jit(make_iteration(env, policy, config))
+    unsaved = 0
+    bar = tqdm(total=config.iterations, initial=int(state.iteration), desc=desc, unit="it", disable=not progress)
+    try:
+        while int(state.iteration) < total:
+            state, metrics = iteration(state)
+            unsaved += 1
+            if on_iteration is not None:
+                on_iteration(state, metrics)
+            ret = float(metrics.episode_task_return)
+            bar.set_postfix(
+                T=f"{float(metrics.T):.1f}",
+                sigma=f"{float(metrics.sigma_max):.2f}",
+                ret="-" if ret != ret else f"{ret:.1f}",
+            )
+            bar.update(1)
+            if save is not None and unsaved >= save_every:
+                save(state)
+                unsaved = 0
+    except KeyboardInterrupt:
+        if save is not None and unsaved:
+            save(state)
+        raise
+    finally:
+        bar.close()
+    if save is not None and unsaved:
+        save(state)
+    return state

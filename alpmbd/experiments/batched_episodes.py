@@ -164,7 +164,7 @@ def policy_scheduler(
     folder = Path(path)
     if not folder.is_dir():
         raise validation.InputError(f"policy folder {folder} does not exist (or is not a folder).")
-    policy, params, meta = load_policy(folder)
+    policy, params, meta = load_policy(folder, expect_task="vehicle")
     own = policy_observation(meta)
     validation.check_choice(f"observation of the policy in {folder}", own, vehicle.OBSERVATIONS)
     inputs = len(vehicle.make_task("s", observation=own).observation_scale)

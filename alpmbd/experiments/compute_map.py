@@ -54,7 +54,7 @@ def oracle_along(
     ``oracle_sigma_max``, ``obstacle_distance`` (m), ``curvature`` (1/m), plus ``agreement``
     (``{"T": ..., "sigma_max": ...}`` of :func:`alpmbd.experiments.oracle.agreement`).
     """
-    policy, params, meta = load_policy(policy_dir)
+    policy, params, meta = load_policy(policy_dir, expect_task="vehicle")
     task = vehicle.make_task(track, observation=observation_kind(meta))
     config = mpc.MPCConfig(
         horizon=horizon, sampler=sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)

@@ -91,7 +91,7 @@ def check_policy(policy_dir: str | Path, track: str) -> tuple[Any, Any, dict]:
       InputError: a missing or corrupt policy, an unknown observation kind in its file, or
         an observation length on ``track`` other than the one the policy was built for.
     """
-    policy, params, meta = load_policy(policy_dir)
+    policy, params, meta = load_policy(policy_dir, expect_task="vehicle")
     kind = observation_kind(meta)
     if kind not in vehicle.OBSERVATIONS:
         raise validation.InputError(
@@ -112,7 +112,7 @@ def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tup
     """ALP-MBD (the policy of ``config.policy``) on ``track``; returns the row and the raw episodes."""
     from tqdm import tqdm
 
-    policy, params, meta = load_policy(config.policy)
+    policy, params, meta = load_policy(config.policy, expect_task="vehicle")
     task = vehicle.make_task(track, observation=observation_kind(meta))
     mpc_config = mpc.MPCConfig(
         horizon=config.horizon,

@@ -1,4 +1,8 @@
-"""``alpmbd train``: PPO training of the ALP/AVP scheduler on the vehicle task (paper Alg. 1).
+"""``alpmbd train``: PPO training of the ALP/AVP scheduler (paper Alg. 1) on any registered schedulable task.
+
+The task is the vehicle by default, or any task of :mod:`alpmbd.tasks.registry` (``--task NAME``,
+its options by ``--task-option KEY=VALUE``; outside code registers its own and is named by
+``--import MODULE_OR_FILE``).
 
 A run folder holds::
 
@@ -24,7 +28,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import jax
 import numpy as np
 
 from alpmbd import io, mpc, provenance, sampler, validation
@@ -33,14 +36,16 @@ from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import SPACE_LABELS, Space, make_space, space_kinds
 from alpmbd.experiments import common
-from alpmbd.tasks import track_gen, track_io, vehicle
+from alpmbd.tasks import registry, track_io, vehicle
 
 METRIC_COLUMNS = tuple("collisions" if f == "task_metrics_sum" else f for f in ppo.IterationMetrics._fields)
 """Curve columns of :class:`~alpmbd.adaptive.ppo.IterationMetrics`; the task's metrics enter as the
 vehicle's collision count (``task_metrics_sum.collision``)."""
 CURVE_FIELDS = ("iteration", "env_steps", "wall_s") + METRIC_COLUMNS
-RANDOM_TRACKS = "random"
+RANDOM_TRACKS = registry.RANDOM_TRACKS
 """The ``track`` value that trains on the distribution of generated tracks."""
+VEHICLE_FIELDS = tuple(f.name for f in dataclasses.fields(registry.VehicleOptions))
+"""The vehicle's options, kept as fields of :class:`TrainConfig` (``--track``, ``--observation``, ...)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +53,13 @@ class TrainConfig:
     """One scheduler-training run.
 
     Attributes:
+      task: a registered schedulable task (:func:`alpmbd.tasks.registry.task_names`), ``vehicle`` by default;
+        the fields from ``track`` to ``start_speed_min`` are the vehicle's options (left at their
+        defaults for another task), ``task_options`` those of another task.
+      task_options: ``(KEY, value)`` pairs of a non-vehicle task's options (text values are converted
+        by the option's type).
+      imports: modules or ``.py`` files imported before the task is looked up (where outside tasks
+        register themselves; a resumed run imports them again).
       scheduler: a registered scheduler space (:func:`alpmbd.adaptive.spaces.space_kinds`):
         ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
       track: ``random`` (default): every episode drives a track drawn from a bank of
@@ -77,6 +89,9 @@ class TrainConfig:
       ppo: the PPO hyperparameters (``ppo.seed`` is the run's seed).
     """
 
+    task: str = registry.VEHICLE
+    task_options: tuple[tuple[str, Any], ...] = ()
+    imports: tuple[str, ...] = ()
     scheduler: str = "alp"
     track: str = "random"
     train_tracks: int = 2048
@@ -98,6 +113,27 @@ class TrainConfig:
     ppo: ppo.PPOConfig = ppo.PPOConfig()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "task_options", tuple((str(k), v) for k, v in dict(self.task_options).items()))
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        registry.get_task(self.task)
+        if self.task == registry.VEHICLE:
+            if self.task_options:
+                raise validation.InputError(
+                    "the vehicle's options are --track, --train-tracks, --observation (fields of the config), "
+                    f"not --task-option; got {[k for k, _ in self.task_options]}."
+                )
+        else:
+            base = registry.VehicleOptions()
+            for name in VEHICLE_FIELDS:
+                if getattr(self, name) != getattr(base, name):
+                    raise validation.InputError(
+                        f"{name} is an option of the vehicle task, not of task {self.task!r} "
+                        f"(its options: {', '.join(registry.option_names(self.task)) or 'none'})."
+                    )
+            typed = registry.task_options(self.task, dict(self.task_options))  # text values by the option's type
+            object.__setattr__(self, "task_options", tuple((k, getattr(typed, k)) for k, _ in self.task_options))
         validation.check_choice("scheduler", self.scheduler, space_kinds())
         if self.track != RANDOM_TRACKS:
             track_io.resolve_track(self.track)  # one sentence for an unknown name or a malformed file
@@ -123,18 +159,16 @@ class TrainConfig:
             lateral=self.start_lateral, heading=self.start_heading, span=self.start_span, speed_min=self.start_speed_min
         )
 
-    def task(self) -> vehicle.VehicleTask:
-        """The training task: the vehicle on :attr:`track` (or the bank), starting from :meth:`start_distribution`."""
-        if self.track == RANDOM_TRACKS:
-            bank = track_gen.training_bank(self.train_tracks)
-            return vehicle.make_task(
-                bank[0], start_distribution=self.start_distribution(), observation=self.observation, train_tracks=bank
-            )
-        return vehicle.make_task(self.track, start_distribution=self.start_distribution(), observation=self.observation)
+    def make_task(self):
+        """The training task: the vehicle on :attr:`track` (or the bank) starting from :meth:`start_distribution`,
+        or the registered :attr:`task` with :attr:`task_options`."""
+        if self.task == registry.VEHICLE:
+            return registry.make_task(registry.VEHICLE, {name: getattr(self, name) for name in VEHICLE_FIELDS})
+        return registry.make_task(self.task, dict(self.task_options))
 
     def policy_config(self) -> PolicyConfig:
-        """The networks' config (the vehicle's observation scale and critic features)."""
-        return PolicyConfig.for_task(self.task(), hidden=tuple(self.hidden))
+        """The networks' config (the task's observation scale and critic features)."""
+        return PolicyConfig.for_task(self.make_task(), hidden=tuple(self.hidden))
 
     def build(self) -> tuple[SchedulerEnv, SchedulerPolicy]:
         """The training environment and the policy."""
@@ -142,12 +176,19 @@ class TrainConfig:
             horizon=self.horizon,
             sampler=sampler.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature),
         )
-        env = SchedulerEnv(self.task(), mpc_config, self.space(), self.w_T)
+        env = SchedulerEnv(self.make_task(), mpc_config, self.space(), self.w_T)
         return env, SchedulerPolicy(self.space(), self.policy_config())
 
     def to_dict(self) -> dict:
-        """JSON-ready dict."""
-        return dataclasses.asdict(self)
+        """JSON-ready dict (``task_options`` as a dict)."""
+        out = dataclasses.asdict(self)
+        out["task_options"] = dict(self.task_options)
+        return out
+
+    def task_record(self) -> dict:
+        """What a policy records of its task: ``{"task", "task_options", "imports"}``."""
+        options = {n: getattr(self, n) for n in VEHICLE_FIELDS} if self.task == registry.VEHICLE else {}
+        return {"task": self.task, "task_options": options or dict(self.task_options), "imports": list(self.imports)}
 
     @classmethod
     def from_dict(cls, payload: dict) -> TrainConfig:
@@ -158,6 +199,8 @@ class TrainConfig:
             ppo_cfg = ppo.PPOConfig(**payload.pop("ppo", {}))
             if "hidden" in payload:
                 payload["hidden"] = tuple(payload["hidden"])
+            payload["task_options"] = tuple(dict(payload.get("task_options", {})).items())
+            payload["imports"] = tuple(payload.get("imports", ()))
             return cls(ppo=ppo_cfg, **payload)
         except TypeError as err:
             raise validation.InputError(f"config.json is not a training config of this version ({err}).") from None
@@ -171,8 +214,9 @@ def with_total_steps(config: TrainConfig, steps: int) -> TrainConfig:
 
 
 def _curve_row(iteration: int, env_steps: int, wall_s: float, metrics: ppo.IterationMetrics) -> dict:
+    """One curve row; ``collisions`` is the task's ``collision`` metric summed (empty for a task without one)."""
     row = {"iteration": iteration, "env_steps": env_steps, "wall_s": round(wall_s, 3)}
-    values = metrics._replace(task_metrics_sum=metrics.task_metrics_sum.collision)
+    values = metrics._replace(task_metrics_sum=getattr(metrics.task_metrics_sum, "collision", float("nan")))
     for name, value in zip(METRIC_COLUMNS, values, strict=True):
         v = float(value)
         row[name] = None if not math.isfinite(v) else v
@@ -249,7 +293,8 @@ def _save(
         "seed": config.ppo.seed,
         "iteration": iteration,
         "env_steps": iteration * config.ppo.steps_per_iteration,
-        "observation": config.observation,
+        "observation": config.observation if config.task == registry.VEHICLE else None,
+        **config.task_record(),
         **origin,
     }
     policy_io.save_policy(out, policy, state.params, meta)
@@ -294,8 +339,6 @@ def train(
         (``config.json`` is updated; a run extended this way equals one started with the
         larger total, because every iteration depends only on the state before it).
     """
-    from tqdm import tqdm
-
     out = Path(out)
     if resume:
         config = TrainConfig.from_dict(checkpoint.load_json(out / "config.json"))
@@ -308,7 +351,6 @@ def train(
                 )
             config = extended
     env, policy = config.build()
-    iteration_fn = jax.jit(ppo.make_iteration(env, policy, config.ppo))
     state = ppo.init_state(env, policy, config.ppo)
     rows: list[dict] = []
     if resume:
@@ -326,42 +368,33 @@ def train(
         out.mkdir(parents=True, exist_ok=True)
         checkpoint.save_json(out / "config.json", config.to_dict())
     origin = _origin(out, int(state.iteration))
-    total = config.ppo.iterations if stop_after is None else min(stop_after, config.ppo.iterations)
     start_wall = time.perf_counter() - (rows[-1]["wall_s"] if rows else 0.0)
-    done_since_save = 0
-    bar = tqdm(
-        total=config.ppo.iterations,
-        initial=int(state.iteration),
+
+    def record(state: ppo.TrainState, metrics: ppo.IterationMetrics) -> None:
+        it = int(state.iteration)
+        rows.append(_curve_row(it, it * config.ppo.steps_per_iteration, time.perf_counter() - start_wall, metrics))
+
+    state = ppo.train(
+        env,
+        policy,
+        config.ppo,
+        state=state,
+        until=stop_after,
+        save=lambda state: _save(out, config, policy, state, rows, origin),
+        save_every=config.checkpoint_every,
+        on_iteration=record,
+        progress=progress,
         desc=f"train {config.scheduler}",
-        unit="it",
-        disable=not progress,
     )
-    try:
-        while int(state.iteration) < total:
-            state, metrics = iteration_fn(state)
-            it = int(state.iteration)
-            rows.append(_curve_row(it, it * config.ppo.steps_per_iteration, time.perf_counter() - start_wall, metrics))
-            done_since_save += 1
-            ret = float(metrics.episode_task_return)
-            bar.set_postfix(
-                T=f"{float(metrics.T):.1f}",
-                sigma=f"{float(metrics.sigma_max):.2f}",
-                ret="-" if not math.isfinite(ret) else f"{ret:.1f}",
-            )
-            bar.update(1)
-            if done_since_save >= config.checkpoint_every:
-                _save(out, config, policy, state, rows, origin)
-                done_since_save = 0
-    except KeyboardInterrupt:
-        if done_since_save:
-            _save(out, config, policy, state, rows, origin)
-        bar.close()
-        raise
-    bar.close()
-    if done_since_save or not (out / "checkpoint.npz").exists():
+    if not (out / "checkpoint.npz").exists():
         _save(out, config, policy, state, rows, origin)
-    where = f"{config.train_tracks} generated tracks" if config.track == RANDOM_TRACKS else f"track '{config.track}'"
-    plot_curve(rows, out / "curve.png", f"{SPACE_LABELS[config.scheduler]} PPO ({config.observation}) on {where}")
+    if config.task != registry.VEHICLE:
+        where = f"task '{config.task}'"
+    elif config.track == RANDOM_TRACKS:
+        where = f"{config.train_tracks} generated tracks ({config.observation})"
+    else:
+        where = f"track '{config.track}' ({config.observation})"
+    plot_curve(rows, out / "curve.png", f"{SPACE_LABELS[config.scheduler]} PPO on {where}")
     return state, rows
 
 
@@ -430,6 +463,7 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
     """Refuse, in one sentence, a ``train --resume`` flag whose value differs from the run's config."""
     # (flag, its argparse attribute, the run's value)
     table = (
+        ("--task", "task", config.task),
         ("--scheduler", "scheduler", config.scheduler),
         ("--track", "track", config.track),
         ("--observation", "observation", config.observation),
@@ -458,6 +492,8 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
 
 
 def _cmd(args: argparse.Namespace) -> int:
+    for target in args.imports or ():
+        registry.import_plugin(target)
     if args.resume:
         _resume_conflicts(args, TrainConfig.from_dict(checkpoint.load_json(Path(args.resume) / "config.json")))
         payload = run(TrainConfig(), Path(args.resume), progress=not args.quiet, resume=True, extend_steps=args.steps)
@@ -472,7 +508,11 @@ def _cmd(args: argparse.Namespace) -> int:
         )
         ppo_fields = {k: v for k, v in given if v is not None}
         base = TrainConfig()
+        options = dict(registry.parse_option(o) for o in args.task_options or ())
         config = TrainConfig(
+            task=args.task or base.task,
+            task_options=tuple(options.items()),
+            imports=tuple(args.imports or ()),
             scheduler=args.scheduler or base.scheduler,
             track=args.track or base.track,
             observation=args.observation or base.observation,
@@ -493,9 +533,31 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd train`` (scheduler, track, steps, ``w_T``, PPO sizes, seed, ``--resume``, ``--out``)."""
     p = subparsers.add_parser(
         "train",
-        help="train the ALP/AVP scheduler with PPO on the vehicle task",
-        description="Train an ALP or AVP noise scheduler with PPO on the vehicle task; writes the policy, "
-        "checkpoints, curve.csv, config.json and provenance.json to the run folder (--resume continues one).",
+        help="train the ALP/AVP scheduler with PPO on the vehicle task or any registered task",
+        description="Train an ALP or AVP noise scheduler with PPO on a schedulable task (the vehicle by default); "
+        "writes the policy, checkpoints, curve.csv, config.json and provenance.json to the run folder "
+        "(--resume continues one).",
+    )
+    p.add_argument(
+        "--task",
+        default=None,
+        help=f"a registered schedulable task ({', '.join(registry.task_names())}, or one --import registers) [vehicle]",
+    )
+    p.add_argument(
+        "--task-option",
+        dest="task_options",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="an option of a non-vehicle --task (repeatable; e.g. max_steps=30 for point-gate)",
+    )
+    p.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        default=None,
+        metavar="MODULE_OR_FILE",
+        help="import a module or .py file first, where outside tasks call register_task (repeatable)",
     )
     p.add_argument("--scheduler", default=None, choices=space_kinds(), help="the scheduler's action space [alp]")
     p.add_argument(

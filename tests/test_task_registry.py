@@ -1,0 +1,73 @@
+"""The registry of schedulable tasks: built-ins, outside registrations, options from text, and ``alpmbd train
+--task`` for a task that is one file plus one ``register_task`` line (the example's ``park``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from alpmbd import cli
+from alpmbd.adaptive import policy_io
+from alpmbd.experiments import train_scheduler as ts
+from alpmbd.tasks import registry
+from alpmbd.tasks.point_gate import PointGateTask
+from alpmbd.validation import InputError
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "own_scheduled_task.py"
+
+
+def test_the_builtins_are_registered_and_options_come_from_text():
+    assert {"vehicle", "point-gate"} <= set(registry.task_names())
+    task = registry.make_task("point-gate", {"max_steps": "30", "omega": "1.5"})
+    assert isinstance(task, PointGateTask) and task.max_steps == 30 and task.omega == 1.5
+    assert "max_steps" in registry.option_names("point-gate")
+    assert registry.parse_option("max-steps=30") == ("max_steps", "30")
+
+
+@pytest.mark.parametrize(
+    "call, words",
+    [
+        (lambda: registry.get_task("boat"), "unknown task 'boat'; registered: "),
+        (lambda: registry.make_task("point-gate", {"wings": "2"}), "no option 'wings'; its options: dt"),
+        (lambda: registry.make_task("point-gate", {"max_steps": "many"}), "must be int, got 'many'"),
+        (lambda: registry.make_task("point-gate", {"dt": "-1"}), "dt must be finite and > 0, got -1"),
+        (lambda: registry.register_task("Bad Name", PointGateTask), "is not allowed"),
+        (lambda: registry.register_task("point-gate", PointGateTask), "already registered"),
+        (lambda: registry.parse_option("max_steps"), "is not KEY=VALUE"),
+    ],
+)
+def test_bad_registry_input_is_refused_in_one_sentence(call, words):
+    with pytest.raises(InputError, match=words.replace("(", r"\(").replace(")", r"\)")):
+        call()
+
+
+def test_vehicle_options_belong_to_the_vehicle_only():
+    with pytest.raises(InputError, match="track is an option of the vehicle task, not of task 'point-gate'"):
+        ts.TrainConfig(task="point-gate", track="s")
+    with pytest.raises(InputError, match="not --task-option"):
+        ts.TrainConfig(task_options=(("max_steps", "3"),))
+    config = ts.TrainConfig(task="point-gate", task_options=(("max_steps", "12"),))
+    assert config.make_task().max_steps == 12
+    assert ts.TrainConfig.from_dict(config.to_dict()) == config
+
+
+def test_an_outside_task_trains_from_the_cli_and_its_policy_is_refused_for_the_vehicle(tmp_path, capsys):
+    out = tmp_path / "park"
+    argv = ["train", "--import", str(EXAMPLE), "--task", "park", "--task-option", "max_steps=12"]
+    argv += ["--envs", "2", "--rollout", "4", "--steps", "16", "--quiet", "--out", str(out)]
+    assert cli.main(argv) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["task"] == "park" and meta["task_options"] == {"max_steps": 12} and meta["iteration"] == 2
+    assert meta["observation"] is None and len(meta["policy"]["obs_scale"]) == 4  # the park task's own observation
+    config = json.loads((out / "config.json").read_text())
+    assert config["task"] == "park" and config["imports"] == [str(EXAMPLE)]
+    _, _, loaded = policy_io.load_policy(out, expect_task="park")
+    assert policy_io.policy_task(loaded) == "park"
+
+    capsys.readouterr()
+    assert cli.main(["evaluate", "--policy", str(out), "--tracks", "s", "--quiet", "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert "was trained on task 'park', not 'vehicle'" in err and err.count("\n") == 1
+    assert policy_io.policy_task({"space": {}}) == "vehicle"  # policies written before the field: the vehicle
