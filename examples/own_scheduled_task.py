@@ -88,8 +88,8 @@ class ParkTask:
         return (state.t / self.max_steps)[None].astype(jnp.float32)
 
 
-
 register_task("park", ParkTask, options=ParkTask, description="a point mass parking at the origin", replace=True)
+
 
 def main(argv: list[str] | None = None) -> dict:
     """Train a scheduler on :class:`ParkTask` and drive one episode with it; returns the numbers."""

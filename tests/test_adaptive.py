@@ -334,6 +334,9 @@ def test_train_run_is_the_training_command_and_its_options(tmp_path):
     args.pop("func")
     assert args == {
         "command": "train",
+        "task": None,
+        "task_options": None,
+        "imports": None,
         "scheduler": None,
         "track": None,
         "train_tracks": None,

@@ -46,3 +46,16 @@ def test_own_scheduled_task_trains_a_scheduler_and_drives_with_it(capsys):
     assert results["final_distance"] < 0.2
     assert all(2 <= T <= 8 for T in results["T"])
     assert "ParkTask satisfies SchedulableTask: True" in out and "ALP-MBD episode" in out
+
+
+def test_own_mujoco_mpc_swings_the_pole_up_on_mujocos_c_engine(capsys, tmp_path):
+    # measured at this size (seeds 0-2): first within 18 deg of upright after 1.3-3.8 s; mean cos(theta) over the
+    # last sixth 0.982-0.997 (its minimum 0.973-0.987); the pole starts hanging (cos = -1)
+    argv = ["--samples", "32", "--steps", "100", "--seed", "0", "--no-render", "--out", str(tmp_path)]
+    results = _main("own_mujoco_mpc.py")(argv)
+    out = capsys.readouterr().out
+    assert results["steps"] == 100 and results["first_upright_s"] is not None and results["first_upright_s"] < 4.5
+    assert results["final_upright"] > 0.95 and results["min_final_upright"] > 0.9
+    assert abs(results["final_x"]) <= 2.0 + 1e-3  # on the rail
+    assert (tmp_path / "swing_up.png").stat().st_size > 10_000 and results["gif"] is None
+    assert "MujocoMPCTask satisfies MPCTask: True" in out
