@@ -70,4 +70,69 @@ def test_an_outside_task_trains_from_the_cli_and_its_policy_is_refused_for_the_v
     assert cli.main(["evaluate", "--policy", str(out), "--tracks", "s", "--quiet", "--out", str(tmp_path / "e")]) == 2
     err = capsys.readouterr().err
     assert "was trained on task 'park', not 'vehicle'" in err and err.count("\n") == 1
+    assert cli.main(["evaluate", "--task", "point-gate", "--policy", str(out), "--out", str(tmp_path / "e")]) == 2
+    assert "was trained on task 'park', not 'point-gate'" in capsys.readouterr().err
+
+    # evaluable from the CLI on its own task, with its recorded options (max_steps 12)
+    argv = ["evaluate", "--import", str(EXAMPLE), "--task", "park", "--policy", str(out), "--episodes", "3"]
+    assert cli.main(argv + ["--samples", "16", "--horizon", "8", "--quiet", "--out", str(tmp_path / "pe")]) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((tmp_path / "pe" / "summary.json").read_text())
+    assert summary["task"] == "park" and summary["summary"]["episodes"] == 3 and summary["num_steps"] == 12
+    assert 2.0 <= summary["summary"]["mean_T"] <= 30.0 and summary["summary"]["reward"]["mean"] < 0
+    assert summary["summary"]["collision_rate"] is None  # the park task has no collision metric
+    assert "ALP-MBD on task park: 3 episodes" in printed
     assert policy_io.policy_task({"space": {}}) == "vehicle"  # policies written before the field: the vehicle
+
+
+def test_a_fixed_method_on_a_registered_task_drives_the_episodes_evaluate_says(tmp_path):
+    import jax
+    import numpy as np
+
+    from alpmbd import mpc, sampler, schedules
+    from alpmbd.experiments import evaluate, task_evaluation
+
+    config = evaluate.EvaluateConfig(
+        task="point-gate",
+        task_options=(("max_steps", "15"),),
+        method="lp",
+        T=3,
+        sigma_max=1.0,
+        episodes=3,
+        num_samples=8,
+        horizon=6,
+        temperature=0.1,
+        seed=4,
+    )
+    summary = evaluate.run(config, tmp_path / "out", progress=False)
+    records = json.loads((tmp_path / "out" / "episodes.json").read_text())["episodes"]
+    assert summary["task"] == "point-gate" and [r["episode"] for r in records] == [0, 1, 2]
+    assert summary["summary"]["mean_T"] == 3.0 and summary["num_steps"] == 15
+
+    task = registry.make_task("point-gate", {"max_steps": 15})
+    starts, keys = task_evaluation.episode_keys(4, 3)
+    mpc_config = mpc.MPCConfig(horizon=6, sampler=sampler.SamplerConfig(num_samples=8, temperature=0.1))
+    choose = lambda state, k: (3, schedules.LPSchedule(1.0))  # noqa: E731
+    for i in range(3):  # episode i by hand: its start from its start key, its solves from its episode key
+        episode = mpc.run_scheduled_episode(task, mpc_config, keys[i], task.random_start(starts[i]), 15, choose)
+        reward = float(np.sum(np.asarray(episode.metrics.reward)[np.asarray(episode.valid)]))
+        assert records[i]["reward"] == pytest.approx(reward, rel=1e-5, abs=1e-5)
+    assert len({r["reward"] for r in records}) == 3  # three different starts
+    assert jax.random.key_data(starts[0]).tolist() != jax.random.key_data(keys[0]).tolist()
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"guard": True}, "--guard applies to the vehicle task, not to task 'point-gate'"),
+        ({"seeds": 2}, "--seeds applies to the vehicle task"),
+        ({"episodes": 0}, "episodes must be"),
+    ],
+)
+def test_vehicle_only_evaluation_flags_are_refused_for_another_task(kwargs, words):
+    from alpmbd.experiments import evaluate
+
+    with pytest.raises(InputError, match=words):
+        evaluate.EvaluateConfig(task="point-gate", method="lp", **kwargs)
+    with pytest.raises(InputError, match="--task-option applies to a non-vehicle --task"):
+        evaluate.EvaluateConfig(method="lp", task_options=(("max_steps", "3"),))

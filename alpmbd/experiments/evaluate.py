@@ -33,12 +33,13 @@ import argparse
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
-from alpmbd.experiments import common, risk, track_sets
+from alpmbd.experiments import common, risk, task_evaluation, track_sets
 from alpmbd.experiments import lookahead_oracle as lookahead_lib
 from alpmbd.experiments import oracle as oracle_lib
 from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
@@ -66,7 +67,7 @@ from alpmbd.experiments.track_sets import (  # noqa: F401  (re-exported)
     parse_tracks,
     resolve_tracks,
 )
-from alpmbd.tasks import vehicle
+from alpmbd.tasks import registry, vehicle
 
 
 # -- summaries ------------------------------------------------------------------------------------
@@ -243,6 +244,13 @@ class EvaluateConfig:
       oracle_segment, oracle_window: the look-ahead oracle's segment and window (steps).
       against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
         gets the risk of this controller against it (:func:`alpmbd.experiments.risk.compare`).
+      task: a registered schedulable task (:mod:`alpmbd.tasks.registry`); ``vehicle`` (default) runs on
+        ``tracks``; another task on ``episodes`` starts of its own ``random_start``
+        (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds``, ``observation``,
+        the guard, the oracle, best-of-K and ``against`` do not apply.
+      task_options: ``(KEY, value)`` options of a non-vehicle task (over a policy's recorded ones).
+      imports: modules or ``.py`` files imported first (where outside tasks register themselves).
+      episodes: a non-vehicle task's episodes, >= 1.
     """
 
     policy: str | None = None
@@ -272,9 +280,36 @@ class EvaluateConfig:
     oracle_segment: int = 20
     oracle_window: int = 40
     against: tuple[str, ...] = ()
+    task: str = "vehicle"
+    task_options: tuple[tuple[str, Any], ...] = ()
+    imports: tuple[str, ...] = ()
+    episodes: int = 32
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "against", tuple(str(p) for p in self.against))
+        object.__setattr__(self, "task_options", tuple((str(k), v) for k, v in dict(self.task_options).items()))
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        registry.get_task(self.task)
+        validation.check_int_at_least("episodes", self.episodes, 1)
+        if self.task != registry.VEHICLE:
+            vehicle_only = {
+                "--guard": self.guard,
+                "--oracle": self.oracle,
+                "--best-of": self.best_of is not None,
+                "--against": bool(self.against),
+                "--observation": self.observation is not None,
+                "--seeds": self.seeds != 1,
+            }
+            used = [flag for flag, on in vehicle_only.items() if on]
+            if used:
+                raise validation.InputError(f"{used[0]} applies to the vehicle task, not to task {self.task!r}.")
+        elif self.task_options:
+            raise validation.InputError(
+                f"--task-option applies to a non-vehicle --task; the vehicle runs on --tracks, got "
+                f"{[k for k, _ in self.task_options]}."
+            )
         given = [self.policy is not None, self.method is not None, bool(self.oracle)]
         if sum(given) != 1:
             names = "neither" if not any(given) else "more than one"
@@ -338,6 +373,8 @@ class EvaluateConfig:
 
     def scheduler(self) -> Scheduler:
         """The scheduler this config names (a policy is loaded: InputError for a bad folder or observation)."""
+        if self.task != registry.VEHICLE and self.policy is not None:
+            return task_evaluation.load_task_policy(self.policy, self.task, self.num_samples, self.temperature)
         if self.policy is not None:
             return policy_scheduler(
                 self.policy, self.num_samples, self.temperature, self.observation, self.policy_guard()
@@ -366,6 +403,8 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
     the ``summary.json`` payload.
     """
     scheduler = config.scheduler()
+    if config.task != registry.VEHICLE:
+        return _run_task(config, scheduler, Path(out), progress)
     track_list, groups = resolve_tracks(config.tracks)
     ours = dataclasses.asdict(config)
     comparators = {Path(p).name: read_evaluation(p, ours, "this evaluation") for p in config.against}
@@ -392,7 +431,34 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
     return payload
 
 
+def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> dict:
+    """``run`` for a non-vehicle task (:mod:`alpmbd.experiments.task_evaluation`)."""
+    policy = scheduler if isinstance(scheduler, task_evaluation.TaskPolicy) else None
+    task = task_evaluation.build_task(config.task, dict(config.task_options), policy)
+    common.write_config(out, dataclasses.asdict(config))
+    result = task_evaluation.evaluate_task(
+        task, scheduler, config.episodes, config.seed, config.horizon, config.batch, progress
+    )
+    payload = {
+        "sealed": None,
+        "method": scheduler.label,
+        "scheduler": scheduler.describe(),
+        "task": config.task,
+        "summary": task_evaluation.summarize(result["episodes"]),
+        "wall_s": result["wall_s"],
+        "num_steps": result["num_steps"],
+        "batch": result["batch"],
+        "backend": result["backend"],
+        "against": {},
+    }
+    io.write_json(out / "episodes.json", {"method": scheduler.label, "episodes": result["episodes"]})
+    io.write_json(out / "summary.json", payload)
+    return payload
+
+
 def _cmd(args: argparse.Namespace) -> int:
+    for target in args.imports or ():
+        registry.import_plugin(target)
     config = EvaluateConfig(
         policy=args.policy,
         method=args.method,
@@ -420,9 +486,17 @@ def _cmd(args: argparse.Namespace) -> int:
         oracle_segment=args.oracle_segment,
         oracle_window=args.oracle_window,
         against=tuple(p for p in (args.against or "").split(",") if p),
+        task=args.task or registry.VEHICLE,
+        task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
+        imports=tuple(args.imports or ()),
+        episodes=args.episodes,
     )
     out = common.out_dir(args, "evaluate")
     payload = run(config, out, progress=not args.quiet)
+    if config.task != registry.VEHICLE:
+        print(task_evaluation.format_summary(payload))
+        print(f"results: {out / 'summary.json'}, {out / 'episodes.json'}")
+        return 0
     print(format_summary(payload))
     for name, c in payload["against"].items():
         d, worst = c["difference"], c["worst"]
@@ -538,6 +612,29 @@ def add_subcommand(subparsers) -> None:
         metavar="DIR,...",
         help="alpmbd evaluate folders on the same episodes: the risk of this controller against each",
     )
+    p.add_argument(
+        "--task",
+        default=None,
+        help=f"a registered schedulable task ({', '.join(registry.task_names())}, or one --import registers); "
+        "a non-vehicle task runs --episodes starts of its own random_start [vehicle]",
+    )
+    p.add_argument(
+        "--task-option",
+        dest="task_options",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="an option of a non-vehicle --task (repeatable; over a policy's recorded options)",
+    )
+    p.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        default=None,
+        metavar="MODULE_OR_FILE",
+        help="import a module or .py file first, where outside tasks call register_task (repeatable)",
+    )
+    p.add_argument("--episodes", type=int, default=32, help="a non-vehicle task's episodes >= 1 [32]")
     add_guard_args(p)
     add_sampler_args(p)
     common.add_run_args(p, "evaluate")

@@ -33,6 +33,52 @@ def _ci(d: dict) -> str:
     return f"{d['mean']:+.2f} [{d['low']:+.2f}, {d['high']:+.2f}]"
 
 
+ORACLE_FAMILY = ("lp", (0.3, 0.8))
+"""The fixed schedules the oracle chooses among: LP-MBD at the oracle's sigma_max values (the sweep's T)."""
+
+
+def _in_family(point: dict) -> bool:
+    s = point["scheduler"]
+    return s.get("method") == ORACLE_FAMILY[0] and round(s["params"].get("sigma_max", -1), 6) in ORACLE_FAMILY[1]
+
+
+def _table(name: str, fixed: list[dict], shown: list[dict], against: str) -> dict:
+    check = sweep_target.target_check(fixed, shown)
+    best = next(p for p in fixed if p["name"] == check["best_fixed"]["name"])
+    print(f"Against the best of {against}: **{best['name']}**\n")
+    print(
+        "| point | mean T | reward (95% t CI) | worst episode | collision rate | minus the best fixed, paired "
+        "| levels saved at its reward |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for p in check["policies"]:
+        r = p["reward"]
+        src = next(s for s in shown if s["name"] == p["name"])
+        diff = risk.compare(src["episodes"], best["episodes"])["difference"]
+        saving = "-" if p["saving_T"] is None else f"{p['saving_T']:.2f}"
+        print(
+            f"| {p['name']} | {p['mean_T']:.2f} | {r['mean']:.2f} [{r['low']:.2f}, {r['high']:.2f}] | "
+            f"{p['risk']['worst']:.2f} | {p['collision_rate']:.3f} | {_ci(diff)} | {saving} |"
+        )
+    b, worst = best["summary"], risk.episode_risk(best["episodes"])["worst"]
+    print(
+        f"| {best['name']} | {b['mean_T']:.2f} | {b['reward']['mean']:.2f} "
+        f"[{b['reward']['low']:.2f}, {b['reward']['high']:.2f}] | {worst:.2f} | {b['collision_rate']:.3f} | - | - |"
+    )
+    room = check["headroom"]
+    share = room["share"].get(shown[1]["name"])
+    saving = (
+        "none: it does not reach that reward"
+        if room["oracle_saving_T"] is None
+        else (f"{room['oracle_saving_T']:.2f} levels per step")
+    )
+    print(
+        f"\nThe oracle's saving at that reward: {saving}; the candidate's share of it: "
+        f"{'n/a' if share is None else f'{share:.2f}'}.\n"
+    )
+    return check
+
+
 def main() -> None:
     for name, (sweep, candidate, others) in SETS.items():
         folder = Path(LOOKAHEAD.format(name))
@@ -45,45 +91,12 @@ def main() -> None:
             p["episodes"] = json.loads(Path(sweep, "points", f"{p['name']}.json").read_text())["episodes"]
         fixed = list(points.values())
         oracle = _evaluation(str(folder), "look-ahead oracle")
-        label = f"ALP+guard ({candidate})"
-        shown = [oracle, _evaluation(candidate, label)] + [_evaluation(v, k) for k, v in others.items()]
-        check = sweep_target.target_check(fixed, shown)
-        best = check["best_fixed"]
+        shown = [oracle, _evaluation(candidate, f"ALP+guard ({candidate})")]
+        shown += [_evaluation(v, k) for k, v in others.items()]
         print(f"### `{name}` ({oracle['summary']['episodes']} episodes)\n")
-        print(
-            print(
-                "| point | mean T | reward (95% t CI) | worst episode | collision rate | minus best fixed, paired "
-                "| saving at the best fixed reward |"
-            )
-        )
-        print("| --- | --- | --- | --- | --- | --- | --- |")
-        best_point = points[best["name"]]
-        for p in check["policies"]:
-            r = p["reward"]
-            src = next(s for s in shown if s["name"] == p["name"])
-            diff = risk.compare(src["episodes"], best_point["episodes"])["difference"]
-            saving = "-" if p["saving_T"] is None else f"{p['saving_T']:.2f} levels"
-            print(
-                f"| {p['name']} | {p['mean_T']:.2f} | {r['mean']:.2f} [{r['low']:.2f}, {r['high']:.2f}] | "
-                f"{p['risk']['worst']:.2f} | {p['collision_rate']:.3f} | {_ci(diff)} | {saving} |"
-            )
-        b = best_point["summary"]
-        print(
-            f"| best fixed: {best['name']} | {b['mean_T']:.2f} | {b['reward']['mean']:.2f} "
-            f"[{b['reward']['low']:.2f}, {b['reward']['high']:.2f}] | {b['worst_reward']:.2f} | "
-            f"{b['collision_rate']:.3f} | - | - |"
-        )
-        room = check["headroom"]
-        share = room["share"].get(label)
-        saving = (
-            "none (it does not reach that reward)"
-            if room["oracle_saving_T"] is None
-            else (f"{room['oracle_saving_T']:.2f} levels per step")
-        )
-        print(
-            f"\nThe look-ahead oracle's saving at the best fixed reward: {saving}; the share of it the candidate "
-            f"captures: {'n/a' if share is None else f'{share:.2f}'}.\n"
-        )
+        _table(name, fixed, shown, f"all {len(fixed)} fixed schedules")
+        family = [p for p in fixed if _in_family(p)]
+        _table(name, family, shown, f"the {len(family)} fixed schedules the oracle chooses among (LP, sigma 0.3, 0.8)")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,243 @@
+"""``alpmbd evaluate --task NAME``: a fixed method or a trained scheduler on any registered schedulable task.
+
+The vehicle's evaluation runs on track sets (:mod:`alpmbd.experiments.evaluate`); a task of
+:mod:`alpmbd.tasks.registry` without tracks is evaluated on ``episodes`` starts drawn by its own
+``random_start``, episode ``i`` from ``fold_in(key(seed), EVAL_STREAM, i)``, a stream apart from
+the keys PPO draws its training starts from (``key(ppo.seed)`` split). Every episode runs
+``task.max_steps`` control steps at most, all of them under one ``jit(vmap)`` per batch, with the
+key discipline of :func:`alpmbd.mpc.run_scheduled_episode` (so a policy's episode is the one its
+:class:`~alpmbd.adaptive.AdaptiveController` drives, most likely actions).
+
+A policy is evaluated on the task it records (refused, in one sentence, for another), with its
+recorded task options unless ``--task-option`` overrides one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from alpmbd import mpc, sampler, validation
+from alpmbd.adaptive.controller import choose_schedule
+from alpmbd.adaptive.policy import SchedulerPolicy
+from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.experiments import common, risk
+from alpmbd.tasks import registry
+
+EVAL_STREAM = 0xE7A15
+"""Folded into ``key(seed)`` before the episode index: the evaluation starts' own stream."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskPolicy:
+    """A trained scheduler for a registered task (its most likely ``(T, schedule)`` at every step)."""
+
+    policy: SchedulerPolicy
+    params: Any
+    sampler: sampler.SamplerConfig
+    meta: dict
+    path: str
+
+    @property
+    def label(self) -> str:
+        """``ALP-MBD`` or ``AVP-MBD``."""
+        return f"{self.policy.space.kind.upper()}-MBD"
+
+    def describe(self) -> dict:
+        """JSON-able: kind, path, the policy's task, seed and iteration."""
+        m = self.meta
+        return {
+            "kind": "policy",
+            "path": self.path,
+            "task": m.get("task"),
+            "seed": m.get("seed"),
+            "iteration": m.get("iteration"),
+        }
+
+
+def load_task_policy(path: str | Path, task_name: str, num_samples: int, temperature: float) -> TaskPolicy:
+    """The policy in ``path``, which must have been trained on ``task_name``."""
+    from alpmbd import provenance
+
+    folder = Path(path)
+    if not folder.is_dir():
+        raise validation.InputError(f"policy folder {folder} does not exist (or is not a folder).")
+    policy, params, meta = load_policy(folder, expect_task=task_name)
+    config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
+    return TaskPolicy(policy, params, config, meta, provenance.portable_path(folder))
+
+
+def build_task(name: str, options: dict, policy: TaskPolicy | None):
+    """Task ``name`` with ``options`` over the policy's recorded ones; its observation checked against the policy."""
+    recorded = dict(policy.meta.get("task_options") or {}) if policy is not None else {}
+    task = registry.make_task(name, recorded | dict(options))
+    steps = getattr(task, "max_steps", None)
+    if not isinstance(steps, int) or steps < 1:
+        raise validation.InputError(
+            f"task {name!r} has no whole max_steps >= 1 (got {steps!r}); evaluate runs that many steps per episode."
+        )
+    if policy is not None:
+        obs = jax.eval_shape(lambda: task.observation(task.random_start(jax.random.key(0))))
+        if tuple(obs.shape) != (policy.policy.config.obs_dim,):
+            raise validation.InputError(
+                f"the policy in {policy.path} reads {policy.policy.config.obs_dim} observation components, but task "
+                f"{name!r} with these options gives {tuple(obs.shape)}."
+            )
+    return task
+
+
+def episode_keys(seed: int, episodes: int) -> tuple[jax.Array, jax.Array]:
+    """``(start keys, episode keys)`` ``(episodes,)`` each: episode ``i``'s start and its MPC keys."""
+    base = jax.random.fold_in(jax.random.key(seed), EVAL_STREAM)
+    keys = jnp.stack([jax.random.fold_in(base, i) for i in range(episodes)])
+    both = jax.vmap(jax.random.split)(keys)
+    return both[:, 0], both[:, 1]
+
+
+@functools.lru_cache(maxsize=8)
+def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy | None):
+    """``jit(vmap)``: ``(start keys (B,), keys (B,), extra) -> per-episode outputs``; cached per setting."""
+
+    def reduce(result: mpc.EpisodeResult) -> dict:
+        valid = result.valid
+        collision = getattr(result.metrics, "collision", None)
+        return {
+            "reward": jnp.sum(jnp.where(valid, result.metrics.reward, 0.0)),
+            "steps": jnp.sum(valid).astype(jnp.int32),
+            "collision_steps": jnp.int32(-1) if collision is None else jnp.sum(valid & collision).astype(jnp.int32),
+            "T": result.info.T,
+            "sigma_max": result.info.sigma_max,
+            "valid": valid,
+        }
+
+    if policy is None:
+
+        def one(k_start, key, T, schedule):
+            choose = lambda state, k: (T, schedule)  # noqa: E731
+            return reduce(mpc.run_scheduled_episode(task, config, key, task.random_start(k_start), num_steps, choose))
+
+        return jax.jit(jax.vmap(one, in_axes=(0, 0, None, None)))
+
+    def one(k_start, key, params):
+        def choose(state, k):
+            T, schedule, _, _ = choose_schedule(policy, params, task.observation(state), k, True)
+            return T, schedule
+
+        return reduce(mpc.run_scheduled_episode(task, config, key, task.random_start(k_start), num_steps, choose))
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
+
+
+def evaluate_task(
+    task,
+    scheduler,
+    episodes: int,
+    seed: int,
+    horizon: int,
+    batch: int,
+    progress: bool = True,
+) -> dict:
+    """Run ``episodes`` episodes of ``scheduler`` (a fixed scheduler or a :class:`TaskPolicy`) on ``task``.
+
+    Returns ``{"episodes": [record], "num_steps", "batch", "wall_s", "backend"}``; a record holds
+    ``track_index`` and ``episode`` (its index), ``seed``, ``reward`` (summed; None when not finite),
+    ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` and
+    ``mean_sigma_max`` over its steps.
+    """
+    from tqdm import tqdm
+
+    validation.check_int_at_least("episodes", episodes, 1)
+    validation.check_int_at_least("seed", seed, 0)
+    validation.check_int_at_least("batch", batch, 1)
+    started = time.perf_counter()
+    is_policy = isinstance(scheduler, TaskPolicy)
+    sampler_config = scheduler.sampler if is_policy else scheduler.method.config
+    config = mpc.MPCConfig(horizon=horizon, sampler=sampler_config)
+    num_steps = int(task.max_steps)
+    runner = _runner(task, config, num_steps, scheduler.policy if is_policy else None)
+    extra = (
+        (scheduler.params,)
+        if is_policy
+        else (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
+    )
+    starts, keys = episode_keys(seed, episodes)
+    size = min(batch, episodes)
+    pad = -episodes % size
+    starts = jnp.concatenate([starts, jnp.repeat(starts[-1:], pad, axis=0)])
+    keys = jnp.concatenate([keys, jnp.repeat(keys[-1:], pad, axis=0)])
+    chunks = []
+    with tqdm(total=episodes, desc=scheduler.label, disable=not progress, unit="episode") as bar:
+        for b in range(len(keys) // size):
+            part = slice(b * size, (b + 1) * size)
+            chunks.append(jax.device_get(runner(starts[part], keys[part], *extra)))
+            bar.update(min(size, episodes - b * size))
+    out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs)[:episodes], *chunks)
+    records = []
+    for i in range(episodes):
+        valid = out["valid"][i]
+        records.append(
+            {
+                "track_index": i,
+                "episode": i,
+                "seed": seed,
+                "reward": common.json_float(out["reward"][i]),
+                "steps": int(out["steps"][i]),
+                "collision_steps": None if out["collision_steps"][i] < 0 else int(out["collision_steps"][i]),
+                "mean_T": float(np.mean(out["T"][i][valid])) if valid.any() else None,
+                "mean_sigma_max": common.json_float(np.mean(out["sigma_max"][i][valid])) if valid.any() else None,
+            }
+        )
+    return {
+        "episodes": records,
+        "num_steps": num_steps,
+        "batch": size,
+        "wall_s": {"total": time.perf_counter() - started},
+        "backend": jax.default_backend(),
+    }
+
+
+def summarize(records: list[dict]) -> dict:
+    """Mean reward with its Student-t interval, worst episode, mean of the worst 10%, mean ``T`` and ``sigma_max``,
+    and the collision rate (None for a task without a ``collision`` metric)."""
+    rewards = [r["reward"] for r in records if r["reward"] is not None]
+    tail = risk.episode_risk(records)
+    collisions = [r["collision_steps"] for r in records if r["collision_steps"] is not None]
+
+    def mean(key):
+        vals = [r[key] for r in records if r[key] is not None]
+        return float(np.mean(vals)) if vals else None
+
+    return {
+        "episodes": len(records),
+        "reward": common.t_interval(rewards),
+        "worst_reward": tail["worst"],
+        "worst_episode": tail["worst_episode"],
+        "tail_mean_reward": tail["tail_mean"],
+        "collision_rate": float(np.mean([c > 0 for c in collisions])) if collisions else None,
+        "mean_T": mean("mean_T"),
+        "mean_sigma_max": mean("mean_sigma_max"),
+        "nonfinite_episodes": len(records) - len(rewards),
+    }
+
+
+def format_summary(payload: dict) -> str:
+    """One line: method, task, episodes, reward with its interval, worst episode, worst 10%, mean T."""
+    s = payload["summary"]
+
+    def num(x, fmt):
+        return "n/a" if x is None else format(x, fmt)
+
+    collisions = "" if s["collision_rate"] is None else f", collision rate {s['collision_rate']:.2f}"
+    return (
+        f"{payload['method']} on task {payload['task']}: {s['episodes']} episodes, reward "
+        f"{common.format_interval(s['reward'], prefix='95% CI ')}, worst episode {num(s['worst_reward'], '.2f')}, "
+        f"worst 10% {num(s['tail_mean_reward'], '.2f')}{collisions}, mean T {num(s['mean_T'], '.2f')}, "
+        f"{payload['wall_s']['total']:.1f} s wall"
+    )
