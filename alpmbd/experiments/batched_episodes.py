@@ -11,360 +11,44 @@ measures the per-step latency of the compiled controller at every ``T`` the epis
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import time
 from collections.abc import Sequence
-from pathlib import Path
-from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import methods, mpc, provenance, sampler, validation
-from alpmbd.adaptive.controller import AdaptiveController, choose_schedule
-from alpmbd.adaptive.policy import SchedulerPolicy
-from alpmbd.adaptive.policy_io import load_policy, observation_kind
-from alpmbd.adaptive.spaces import SPACE_LABELS
+from alpmbd import methods, mpc, sampler, validation
 from alpmbd.experiments import common
+from alpmbd.experiments.episode_runners import (  # noqa: F401  (re-exported)
+    _controller,
+    _episode_runner,
+    _fixed_runner,
+    _index,
+    _measure_latency,
+    _median_call_ms,
+    _planned_latency,
+    _planned_runner,
+    _policy_runner,
+    _reduce,
+    fixed_latency,
+)
+from alpmbd.experiments.episode_schedulers import (  # noqa: F401  (re-exported)
+    DEFAULT_BATCH,
+    DEFAULT_T,
+    GUARD_SIGMA_MAX,
+    GUARD_T,
+    GUARD_THRESHOLD,
+    MIN_LATENCY_CALLS,
+    FixedScheduler,
+    PolicyScheduler,
+    Scheduler,
+    fixed_scheduler,
+    policy_observation,
+    policy_scheduler,
+)
 from alpmbd.tasks import track_io, vehicle
 from alpmbd.tasks import tracks as tracks_lib
-
-DEFAULT_T = 17
-"""``T`` of a fixed method when none is given."""
-
-DEFAULT_BATCH = 26
-"""Episodes per compiled batch (the 50 validation tracks: two batches)."""
-
-GUARD_THRESHOLD = -1.5
-"""The guard's planning-reward threshold by default: the vehicle's planning reward is the mean
-reward per planned step (about -0.5 on a clear road), and one predicted collision step costs
-``w_col / H = 2`` more, so -1.5 fires when the plan predicts a collision. Chosen on ``val``
-(``evals/val/guard/``, ``docs/adaptive.md``)."""
-
-GUARD_T = 25
-"""``T`` of the guard's LP-MBD fallback solve by default (where the fixed schedules stop improving on ``val``)."""
-
-GUARD_SIGMA_MAX = 0.8
-"""``sigma_max`` of the guard's LP-MBD fallback solve by default: wider than the best fixed
-``sigma_max`` (0.3 on ``val``), so that a fallback can find a way the narrow plan missed.
-Chosen on ``val`` (``evals/val/guard/``)."""
-
-MIN_LATENCY_CALLS = 20
-"""Fewest timed controller calls per ``T`` (after the compile)."""
-
-
-# -- what drives the episodes -----------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class FixedScheduler:
-    """A fixed-schedule method: the same ``(T, schedule)`` at every step.
-
-    Attributes:
-      method: the built method (schedule and sampler settings, :func:`alpmbd.methods.make_method`).
-      T: noise levels per solve, >= 2.
-      params: the method's own parameters by name (for the records), e.g. ``{"sigma_max": 1.8}``.
-    """
-
-    method: methods.Method
-    T: int
-    params: dict = dataclasses.field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        validation.check_int_at_least("T", self.T, 2)
-        self.method.schedule.validate()
-
-    @property
-    def label(self) -> str:
-        """Display name, e.g. ``LP-MBD``."""
-        return methods.get_spec(self.method.name).label
-
-    def describe(self) -> dict:
-        """JSON-able description: kind, method, ``T``, parameters and the schedule's top std."""
-        top = float(mpc.top_std(self.method.schedule, jnp.int32(self.T)))
-        return {"kind": "fixed", "method": self.method.name, "T": self.T, "params": dict(self.params), "sigma_max": top}
-
-
-@dataclasses.dataclass(frozen=True)
-class PolicyScheduler:
-    """A trained scheduler policy choosing its most likely ``(T, schedule)`` at every step.
-
-    Attributes:
-      policy: the policy (action space and networks).
-      params: its parameters.
-      sampler: the sampler settings (``N``, temperature) of every solve.
-      observation: the task's observation kind the policy reads (``paper`` or ``preview``).
-      meta: the policy file's payload (``policy.json``), for the records.
-      path: the policy folder, for the records.
-      guard: an optional :class:`~alpmbd.mpc.Guard` (a fixed fallback solve when the plan looks bad).
-    """
-
-    policy: SchedulerPolicy
-    params: Any
-    sampler: sampler.SamplerConfig
-    observation: str = "paper"
-    meta: dict = dataclasses.field(default_factory=dict)
-    path: str = ""
-    guard: mpc.Guard | None = None
-
-    @property
-    def label(self) -> str:
-        """Display name, e.g. ``ALP-MBD``."""
-        return SPACE_LABELS[self.policy.space.kind]
-
-    def describe(self) -> dict:
-        """JSON-able description: kind, folder, scheduler kind, observation, training seed and iteration."""
-        space = self.policy.space
-        return {
-            "kind": "policy",
-            "path": self.path,
-            "scheduler": space.kind,
-            "T_range": [space.T_min, space.T_max],
-            "observation": self.observation,
-            "seed": self.meta.get("seed"),
-            "iteration": self.meta.get("iteration"),
-            "code_revision": self.meta.get("code_revision") or "not recorded",
-            "guard": None if self.guard is None else self.guard.describe(),
-        }
-
-
-Scheduler = FixedScheduler | PolicyScheduler
-
-
-policy_observation = observation_kind
-
-
-def fixed_scheduler(
-    method: str,
-    T: int = DEFAULT_T,
-    params: dict | None = None,
-    num_samples: int = 100,
-    temperature: float = vehicle.TEMPERATURE,
-) -> FixedScheduler:
-    """A registered method with its parameters (defaults where missing) and sampler sizes; checks them all."""
-    spec = methods.get_spec(method)
-    own = spec.pick_params(params or {})
-    built = spec.build(own, num_samples=num_samples, temperature=temperature)
-    return FixedScheduler(built, T, own)
-
-
-def policy_scheduler(
-    path: str | Path,
-    num_samples: int = 100,
-    temperature: float = vehicle.TEMPERATURE,
-    observation: str | None = None,
-    guard: mpc.Guard | None = None,
-) -> PolicyScheduler:
-    """Load the policy folder ``path``; ``observation`` (None: the policy's own) must equal the policy's.
-
-    Raises:
-      InputError: a missing folder, a bad policy file (also a network whose input count is not
-        that of its recorded observation), or ``observation`` differing from the policy's.
-    """
-    folder = Path(path)
-    if not folder.is_dir():
-        raise validation.InputError(f"policy folder {folder} does not exist (or is not a folder).")
-    policy, params, meta = load_policy(folder, expect_task="vehicle")
-    own = policy_observation(meta)
-    validation.check_choice(f"observation of the policy in {folder}", own, vehicle.OBSERVATIONS)
-    inputs = len(vehicle.make_task("s", observation=own).observation_scale)
-    if len(policy.config.obs_scale) != inputs:
-        raise validation.InputError(
-            f"the policy in {folder} has a network for {len(policy.config.obs_scale)} inputs, but its recorded "
-            f"observation {own!r} has {inputs}; the policy file is inconsistent."
-        )
-    if observation is not None and observation != own:
-        raise validation.InputError(
-            f"--observation {observation} differs from the observation {own!r} the policy in {folder} was "
-            f"trained on; use --observation {own} or leave it out."
-        )
-    config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
-    return PolicyScheduler(policy, params, config, own, meta, provenance.portable_path(folder), guard)
-
-
-# -- the batched episodes -----------------------------------------------------------------------
-def _reduce(result: mpc.EpisodeResult, keep_states: bool) -> dict:
-    """What the host needs of an episode (``S`` = scanned steps)."""
-    valid = result.valid
-    last = jax.tree_util.tree_map(lambda a: a[-1], result.states)
-    out = {
-        "reward": jnp.sum(jnp.where(valid, result.metrics.reward, 0.0)),
-        "collision_steps": jnp.sum(valid & result.metrics.collision).astype(jnp.int32),
-        "reached_goal": last.reached_goal,
-        "steps": last.t,
-        "nonfinite": last.nonfinite,
-        "T": result.info.T,
-        "extra_T": result.info.extra_T,
-        "fallback": result.info.fallback,
-        "sigma_max": result.info.sigma_max,
-        "valid": valid,
-    }
-    if keep_states:  # the state after every step, without its (per-episode constant) track
-        out["states"] = result.states._replace(track=None)
-    return out
-
-
-@functools.lru_cache(maxsize=16)
-def _fixed_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int):
-    """``jit(vmap)``: ``(tracks (B, ...), keys (B,), T, schedule) -> reduced episodes``; cached per setting."""
-
-    def one(data, key, T, schedule):
-        state0 = task.reset(track=data)
-        return _reduce(mpc.run_episode(task, config, key, state0, num_steps, T, schedule), keep_states=False)
-
-    return jax.jit(jax.vmap(one, in_axes=(0, 0, None, None)))
-
-
-@functools.lru_cache(maxsize=8)
-def _planned_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, scheduler):
-    """``jit(vmap)``: ``(tracks (B, ...), keys (B,)) -> reduced episodes`` of a scheduler that plans by itself
-    (``scheduler.plan_fn``: the oracle, best-of-K; :func:`alpmbd.mpc.run_planned_episode`)."""
-    plan_fn = scheduler.plan_fn(task, config)
-
-    def one(data, key):
-        state0 = task.reset(track=data)
-        return _reduce(mpc.run_planned_episode(task, config, key, state0, num_steps, plan_fn), keep_states=False)
-
-    return jax.jit(jax.vmap(one))
-
-
-@functools.lru_cache(maxsize=8)
-def _episode_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, scheduler):
-    """``jit(vmap)``: ``(tracks (B, ...), keys (B,)) -> reduced episodes`` of a scheduler that drives whole episodes
-    (``scheduler.episode_fn``: the look-ahead oracle, :mod:`alpmbd.experiments.lookahead_oracle`)."""
-    episode = scheduler.episode_fn(task, config, num_steps)
-
-    def one(data, key):
-        return _reduce(episode(task.reset(track=data), key), keep_states=False)
-
-    return jax.jit(jax.vmap(one))
-
-
-def _planned_latency(task, scheduler, config, track, used_T: list[int], calls: int, seed: int) -> dict[int, dict]:
-    """``{T: row}`` of a self-planning scheduler: best-of-K's whole compiled step; the oracle's applied solve
-    at every used ``T`` (plus its whole step, probes included, under the key ``-1``)."""
-    keys = list(jax.random.split(jax.random.key(seed), calls + 1))
-    state = task.reset(track=track)
-    plan = jnp.zeros((config.horizon, task.control_dim), jnp.float32)
-    fn = scheduler.plan_fn(task, config)
-    step = jax.jit(lambda k, s, p: fn(s, p, *jax.random.split(k)), compiler_options=mpc.step_compiler_options())
-    jax.block_until_ready(step(keys[-1], state, plan)[0])  # compile
-    whole = _median_call_ms(lambda i: step(keys[i], state, plan), calls)
-    if not hasattr(scheduler, "applied_latency"):  # best-of-K: one T, its step is the whole cost
-        return {scheduler.T: {"median_ms": whole, "calls": calls, "source": "measured"}}
-    table = {
-        T: {
-            "median_ms": scheduler.applied_latency(task, config, track, T, calls, seed),
-            "calls": calls,
-            "source": "measured (the applied solve)",
-        }
-        for T in used_T
-    }
-    table[-1] = {"median_ms": whole, "calls": calls, "source": "measured (a whole oracle step, probes included)"}
-    return table
-
-
-@functools.lru_cache(maxsize=8)
-def _policy_runner(
-    task: vehicle.VehicleTask,
-    config: mpc.MPCConfig,
-    num_steps: int,
-    policy: SchedulerPolicy,
-    guard: mpc.Guard | None = None,
-):
-    """``jit(vmap)``: ``(tracks (B, ...), keys (B,), params) -> reduced episodes`` of the policy's mode actions."""
-
-    def one(data, key, params):
-        def choose(state, k):
-            T, schedule, _, _ = choose_schedule(policy, params, task.observation(state), k, True)
-            return T, schedule
-
-        state0 = task.reset(track=data)
-        episode = mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose, guard)
-        return _reduce(episode, keep_states=True)
-
-    return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
-
-
-@functools.lru_cache(maxsize=8)
-def _controller(task: vehicle.VehicleTask, config: mpc.MPCConfig) -> mpc.Controller:
-    """One per-step controller per setting (it compiles once per schedule kind)."""
-    return mpc.Controller(task, config)
-
-
-def _median_call_ms(call, calls: int) -> float:
-    """Median wall time (ms) of ``calls`` calls of ``call(i)`` (each returns ``(u, plan, info)``)."""
-    times = []
-    for i in range(calls):
-        start = time.perf_counter()
-        u, _, _ = call(i)
-        jax.block_until_ready(u)
-        times.append((time.perf_counter() - start) * 1e3)
-    return float(np.median(times))
-
-
-def _index(tree: Any, *idx: int) -> Any:
-    return jax.tree_util.tree_map(lambda a: a[idx], tree)
-
-
-def fixed_latency(
-    task: vehicle.VehicleTask,
-    scheduler: FixedScheduler,
-    config: mpc.MPCConfig,
-    track: track_io.TrackData,
-    calls: int = MIN_LATENCY_CALLS,
-    seed: int = 0,
-) -> dict[int, dict]:
-    """``{T: {"median_ms", "calls", "source"}}``: a fixed method's compiled per-step call at the start of ``track``.
-
-    The median of ``calls`` calls after the compile (on this machine, now: time it with
-    nothing else running).
-    """
-    keys = list(jax.random.split(jax.random.key(seed), calls + 1))
-    ctrl = _controller(task, config)
-    state = task.reset(track=track)
-    plan = ctrl.initial_plan()
-    T, schedule = scheduler.T, scheduler.method.schedule
-    jax.block_until_ready(ctrl(keys[-1], state, plan, T, schedule)[0])  # compile
-    ms = _median_call_ms(lambda i: ctrl(keys[i], state, plan, T, schedule), calls)
-    return {T: {"median_ms": ms, "calls": calls, "source": "measured"}}
-
-
-def _measure_latency(
-    task: vehicle.VehicleTask,
-    scheduler: Scheduler,
-    config: mpc.MPCConfig,
-    stacked: track_io.TrackData,
-    outputs: dict,
-    episodes: list[tuple[int, int]],
-    used_T: list[int],
-    calls: int,
-    seed: int,
-) -> dict[int, dict]:
-    """``{T: {"median_ms", "calls", "source"}}`` of one compiled per-step controller call for every used ``T``."""
-    keys = list(jax.random.split(jax.random.key(seed), calls + 1))
-    if isinstance(scheduler, FixedScheduler):
-        return fixed_latency(task, scheduler, config, _index(stacked, 0), calls, seed)
-
-    ctrl = AdaptiveController(task, config, scheduler.policy, scheduler.params, deterministic=True)
-    plan = ctrl.initial_plan()
-    table: dict[int, dict] = {}
-    T_steps, valid = outputs["T"], outputs["valid"]
-    for target in used_T:
-        for e, t in list(zip(*np.nonzero(valid & (T_steps == target)), strict=True))[:8]:
-            track_index = episodes[e][0]
-            data = _index(stacked, track_index)
-            state = task.reset(track=data) if t == 0 else _index(outputs["states"], e, t - 1)._replace(track=data)
-            _, _, info = ctrl(keys[-1], state, plan)  # compiles on the first call
-            if int(info.T) == target:  # the policy picks this T again at this state
-                ms = _median_call_ms(lambda i, s=state: ctrl(keys[i], s, plan), calls)
-                table[target] = {"median_ms": ms, "calls": calls, "source": "measured"}
-                break
-    for target in used_T:  # a T no recorded state reproduced (a rounding tie): the nearest measured one
-        if target not in table and table:
-            near = min(table, key=lambda m: (abs(m - target), m))
-            table[target] = {"median_ms": table[near]["median_ms"], "calls": 0, "source": f"nearest measured T={near}"}
-    return dict(sorted(table.items()))
 
 
 def evaluate_episodes(
