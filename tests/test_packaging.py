@@ -128,6 +128,101 @@ def test_no_layer_imports_a_layer_above_it():
     assert upward == []
 
 
+def _package_modules() -> dict[str, Path]:
+    """``{module: file}`` of every module of the package (a package is its ``__init__.py``)."""
+    modules = {}
+    for path in (ROOT / "alpmbd").rglob("*.py"):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return modules
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """``{module: package modules it imports}``, from every import statement anywhere in it (functions too).
+
+    ``from P import N`` imports module ``P.N`` when there is one, else ``P`` itself; a module ``P.M`` that is
+    not found counts as the package above it that is; the implicit import of a module's parent packages
+    does not count. Relative imports are resolved.
+    """
+    import ast
+
+    modules = _package_modules()
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for module, path in modules.items():
+        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                    base = ".".join(up + ([node.module] if node.module else []))
+                names = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+            else:
+                continue
+            for name in names:
+                while name not in modules and "." in name:
+                    name = name.rpartition(".")[0]
+                if name in modules and name != module:
+                    graph[module].add(name)
+    return graph
+
+
+def _import_cycles(graph: dict[str, set[str]]) -> list[tuple[str, ...]]:
+    """The import cycles of ``graph``: its strongly connected components of two or more modules (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[tuple[str, ...]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while not component or component[-1] != v:
+                component.append(stack.pop())
+            if len(component) > 1:
+                cycles.append(tuple(sorted(component)))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(cycles)
+
+
+KNOWN_IMPORT_CYCLES: tuple[tuple[str, ...], ...] = ()
+"""Import cycles tolerated for now (each with a comment saying why); none today."""
+
+
+def test_no_modules_of_the_package_import_each_other():
+    """No import cycle, not even through a function-level import (modules that need each other are one concern)."""
+    cycles = _import_cycles(_import_graph())
+    assert [c for c in cycles if c not in KNOWN_IMPORT_CYCLES] == []
+
+
+def test_the_import_cycle_check_finds_cycles_through_function_level_imports():
+    graph = _import_graph()
+    assert "alpmbd.tasks.physics.specs" in graph["alpmbd.tasks.brax_tasks"]  # from alpmbd.tasks.physics.specs import
+    assert "alpmbd.tasks.mujoco_rollout" in graph["alpmbd.tasks.brax_tasks"]  # from alpmbd.tasks import mujoco_rollout
+    assert "alpmbd.validation" in graph["alpmbd.tasks.brax_tasks"] and "alpmbd" not in graph["alpmbd.tasks.brax_tasks"]
+    assert "alpmbd.tasks.mujoco_rollout" in graph["alpmbd.experiments.table1.config"]  # inside __post_init__
+    looped = {
+        **graph,
+        "alpmbd.tasks.mujoco_rollout": graph["alpmbd.tasks.mujoco_rollout"] | {"alpmbd.tasks.brax_tasks"},
+    }
+    assert _import_cycles(looped) == [("alpmbd.tasks.brax_tasks", "alpmbd.tasks.mujoco_rollout")]
+    three = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _import_cycles(three) == [("a", "b", "c")]
+
+
 def test_python_dash_m_and_version():
     import alpmbd
 

@@ -19,14 +19,22 @@ fields (the vehicle's ``metrics.collision``).
 
 ``alpmbd/tasks/vehicle.py`` (kinematic vehicle on a track) and
 ``alpmbd/tasks/point_gate.py`` (a 2-D point mass through a moving gate) implement both.
+
+A third, :class:`OpenLoopTask`, is what the paper's Table I optimizes: one reset state and
+a whole action sequence scored at once (no loop). :class:`alpmbd.tasks.brax_tasks.BraxTask`
+(Brax's pipelines) and :class:`alpmbd.tasks.mujoco_rollout.MujocoTask` (MuJoCo's C engine)
+implement it; :func:`alpmbd.tasks.brax_tasks.make_task` builds either.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import jax
+
+if TYPE_CHECKING:
+    from jax.sharding import Mesh
 
 Array = jax.Array
 
@@ -101,3 +109,61 @@ class SchedulableTask(MPCTask, Protocol):
     def random_start(self, key: Array) -> Any: ...
 
     def critic_features(self, state: Any) -> Array: ...
+
+
+@runtime_checkable
+class OpenLoopTask(Protocol):
+    """A Table I open-loop problem: a reset state and ``H`` actions in ``[-1, 1]``, scored by their mean reward.
+
+    Episode termination is ignored: a rollout always runs its ``H`` steps. States are the
+    task's own pytrees (a Brax env state, a ``MujocoState``); every method is traceable
+    (``jit``/``vmap``), so the sampler's compiled loop calls :meth:`reward_fn`'s function.
+
+    Attributes:
+      name: task name, a key of :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`.
+      backend: the physics backend it runs on, one of :data:`alpmbd.tasks.brax_tasks.BACKENDS`.
+      temperature: normalized-softmax temperature ``lambda`` (> 0) of the MBD methods and MPPI on it.
+      label: display name in tables and plots.
+      nu: action dimension.
+      dt: seconds of simulated time per action.
+
+    Methods:
+      reset(key): the reset state drawn with the JAX key ``key`` (pure).
+      state_floats(): floats in one state (for the memory estimate; no compile).
+      rollout(state0, U, keep_states=False): roll ``U`` ``(H, nu)`` out from ``state0``;
+        ``(rewards (H,), finite)`` with ``finite`` a bool scalar (every state and reward
+        finite), and with ``keep_states`` also the states after each action, stacked ``(H, ...)``,
+        whose ``q`` is ``(H, nq)`` joint positions.
+      score(state0, U): the mean per-step reward of ``U`` ``(H, nu)``, a float32 scalar;
+        NaN for a non-finite rollout.
+      reward_fn(state0, mesh=None): the batched score ``(N, H, nu) -> (N,)`` from ``state0``
+        (a :data:`RewardFn`; NaN rows for non-finite rollouts), its samples sharded over
+        ``mesh``'s sample axis where the backend uses devices.
+      render_html(state0, states): Brax's HTML viewer of ``state0`` followed by the
+        ``keep_states`` states of :meth:`rollout`.
+    """
+
+    name: str
+    backend: str
+    temperature: float
+
+    @property
+    def label(self) -> str: ...
+
+    @property
+    def nu(self) -> int: ...
+
+    @property
+    def dt(self) -> float: ...
+
+    def reset(self, key: Array) -> Any: ...
+
+    def state_floats(self) -> int: ...
+
+    def rollout(self, state0: Any, U: Array, keep_states: bool = False) -> tuple: ...
+
+    def score(self, state0: Any, U: Array) -> Array: ...
+
+    def reward_fn(self, state0: Any, mesh: Mesh | None = None) -> RewardFn: ...
+
+    def render_html(self, state0: Any, states: Any) -> str: ...

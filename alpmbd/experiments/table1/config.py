@@ -56,7 +56,8 @@ class Table1Config:
     Attributes:
       scale: ``quick`` or ``paper`` (the budget, unless overridden below).
       tasks: tasks to run (rows), from :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`
-        (default: all, in the paper's row order).
+        (default: every task registered when the config is made, in Table I's row order:
+        the paper's six, then the tasks registered with ``register_task_spec``).
       methods: methods to run (columns), from :data:`alpmbd.methods.METHOD_SPECS`
         (default: every method registered when the config is made).
       seeds: how many seeds per (task, method), >= 1: ``first_seed .. first_seed + seeds - 1``.
@@ -85,7 +86,7 @@ class Table1Config:
     """
 
     scale: str = "quick"
-    tasks: tuple[str, ...] = brax_tasks.TABLE_TASKS
+    tasks: tuple[str, ...] = dataclasses.field(default_factory=brax_tasks.table_tasks)
     methods: tuple[str, ...] = dataclasses.field(default_factory=methods_lib.method_names)
     seeds: int = 5
     first_seed: int = 0
