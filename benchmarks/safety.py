@@ -36,7 +36,8 @@ from alpmbd.adaptive import AdaptiveController  # noqa: E402
 from alpmbd.experiments import batched_episodes as be  # noqa: E402
 from alpmbd.experiments import oracle  # noqa: E402
 from alpmbd.policies import SHIPPED_POLICY  # noqa: E402
-from alpmbd.tasks import track_gen, tracks, vehicle  # noqa: E402
+from alpmbd.tasks import vehicle  # noqa: E402
+from alpmbd.tasks.vehicle import seed_sets, tracks  # noqa: E402
 
 AHEAD = tracks.Track(
     name="ahead",
@@ -104,7 +105,7 @@ def main() -> None:
     out["oracle_step"] = row
 
     if args.tracks:
-        result = be.evaluate_episodes(track_gen.validation_tracks()[: args.tracks], scheduler)
+        result = be.evaluate_episodes(seed_sets.validation_tracks()[: args.tracks], scheduler)
         records = result["episodes"]
         out["fire_rate"] = {
             "tracks": args.tracks,

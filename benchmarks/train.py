@@ -101,9 +101,9 @@ def main() -> None:
     evaluation = None
     if not args.no_evaluate:
         from alpmbd.experiments import evaluate
-        from alpmbd.tasks import track_gen
+        from alpmbd.tasks.vehicle import seed_sets
 
-        tracks = track_gen.validation_tracks()  # never a sealed set
+        tracks = seed_sets.validation_tracks()  # never a sealed set
         scheduler = evaluate.fixed_scheduler("lp", 17, {"sigma_max": 0.3})
         result = evaluate.evaluate_episodes(tracks, scheduler, seeds=1)
         evaluation = {

@@ -37,7 +37,8 @@ import numpy as np  # noqa: E402
 from common import linear_fit, median_ms  # noqa: E402
 
 from alpmbd import methods, mpc, noise  # noqa: E402
-from alpmbd.tasks import tracks, vehicle  # noqa: E402
+from alpmbd.tasks import vehicle  # noqa: E402
+from alpmbd.tasks.vehicle import collision, tracks  # noqa: E402
 
 N, H = 100, 50
 
@@ -69,7 +70,7 @@ def numpy_step(
         x = pose[0] + p.dt * np.cumsum(v_prev * c_prev, axis=1)
         y = pose[1] + p.dt * np.cumsum(v_prev * s_prev, axis=1)
         d, d_th = tracks.lateral_and_heading(frames, x, y, c, s, xp=np)
-        hit = vehicle._obb_overlap(x, y, c, s, p.length / 2, p.width / 2, obstacle, xp=np)
+        hit = collision.obb_overlap(x, y, c, s, p.length / 2, p.width / 2, obstacle, xp=np)
         r = (-p.w_lat * d - p.w_yaw * d_th**2 - p.w_v * (v - p.v_ref) ** 2 - p.w_col * hit).mean(axis=1)
         std = r.std()
         std = 1.0 if std < 1e-4 else std

@@ -21,7 +21,9 @@ from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.policy_io import save_policy
 from alpmbd.adaptive.spaces import ALPSpace
 from alpmbd.experiments import evaluate, sweep
-from alpmbd.tasks import track_gen, track_io, tracks, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import seed_sets, tracks
+from alpmbd.tasks.vehicle.track_files import save_track
 
 SIZES = {"num_samples": 8, "horizon": 8}
 CLI_SIZES = ["--samples", "8", "--horizon", "8", "--quiet"]
@@ -62,7 +64,7 @@ BLOCKED = tracks.Track(
 def track_files(tmp_path_factory) -> str:
     """``--tracks`` of the two JSON track files."""
     folder = tmp_path_factory.mktemp("tracks")
-    return ",".join(str(track_io.save_track(t, folder / f"{t.name}.json")) for t in (ROAD, BLOCKED))
+    return ",".join(str(save_track(t, folder / f"{t.name}.json")) for t in (ROAD, BLOCKED))
 
 
 @pytest.fixture(scope="module")
@@ -76,9 +78,9 @@ def pair(track_files):
 
 def test_track_groups_resolve_to_the_named_generated_tracks():
     track_list, groups = evaluate.resolve_tracks("val,gen-10003,s")
-    assert [t.name for t in track_list] == [f"gen-{s}" for s in track_gen.VALIDATION_SEEDS] + ["gen-10003", "s"]
+    assert [t.name for t in track_list] == [f"gen-{s}" for s in seed_sets.VALIDATION_SEEDS] + ["gen-10003", "s"]
     assert groups == ("val",) * 50 + ("gen-10003", "s")
-    assert track_list[50] == track_gen.track_from_seed(10_003)
+    assert track_list[50] == seed_sets.track_from_seed(10_003)
 
 
 @pytest.fixture(scope="module")

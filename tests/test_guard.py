@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from alpmbd import mpc, sampler, schedules, validation
-from alpmbd.tasks import tracks, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import tracks
 
 H = 20
 CONFIG = mpc.MPCConfig(horizon=H, sampler=sampler.SamplerConfig(num_samples=32, temperature=0.03))

@@ -11,7 +11,8 @@ import pytest
 from alpmbd import mpc, sampler, schedules, validation
 from alpmbd.experiments import batched_episodes, evaluate, oracle
 from alpmbd.experiments import lookahead_oracle as la
-from alpmbd.tasks import track_io, tracks, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files, tracks
 
 H = 8
 STEPS = 12
@@ -96,7 +97,7 @@ def test_a_bad_grid_is_refused_in_one_sentence(kwargs, words):
 
 def test_evaluate_runs_the_lookahead_oracle_and_counts_only_the_applied_levels(tmp_path):
     road = tmp_path / "road.json"
-    track_io.save_track(ROAD, road)
+    track_files.save_track(ROAD, road)
     config = evaluate.EvaluateConfig(
         oracle=True,
         oracle_outcome="lookahead",

@@ -9,7 +9,8 @@ import pytest
 
 from alpmbd import mpc, sampler, schedules, validation
 from alpmbd.experiments import evaluate, oracle
-from alpmbd.tasks import tracks, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import tracks
 
 H = 8
 CONFIG = mpc.MPCConfig(horizon=H, sampler=sampler.SamplerConfig(num_samples=8, temperature=0.1))
@@ -111,12 +112,12 @@ def test_the_oracle_along_a_policys_episode_gives_its_choice_at_every_state(tmp_
     from alpmbd.adaptive.policy_io import save_policy
     from alpmbd.adaptive.spaces import ALPSpace
     from alpmbd.experiments import compute_map
-    from alpmbd.tasks import track_io
+    from alpmbd.tasks.vehicle import track_files
 
     task = vehicle.make_task(ROAD)
     policy = SchedulerPolicy(ALPSpace(T_min=2, T_max=4), PolicyConfig.for_task(task, hidden=(8,)))
     save_policy(tmp_path / "p", policy, policy.init(jax.random.key(0)), {"seed": 0, "observation": "paper"})
-    track = str(track_io.save_track(ROAD, tmp_path / "road.json"))
+    track = str(track_files.save_track(ROAD, tmp_path / "road.json"))
     grid = oracle.OracleGrid(Ts=(2, 3), sigmas=(0.3, 0.8))
     along = compute_map.oracle_along(tmp_path / "p", track, num_samples=8, horizon=H, temperature=0.1, grid=grid)
     steps = len(along["T"])

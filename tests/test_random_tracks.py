@@ -17,7 +17,8 @@ from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import ALPSpace
 from alpmbd.experiments import train_scheduler as ts
 from alpmbd.schedules import LPSchedule
-from alpmbd.tasks import track_gen, track_io, tracks, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import seed_sets, track_files, tracks
 from alpmbd.validation import InputError
 
 SMALL = mpc.MPCConfig(horizon=10, sampler=sampler.SamplerConfig(num_samples=16, temperature=0.1))
@@ -37,7 +38,7 @@ def test_a_batch_of_two_tracks_gives_each_tracks_results_alone():
     """
     task = vehicle.make_task("s")
     pair = (tracks.S_TRACK, tracks.OVAL_TRACK)
-    batch = track_io.stack_tracks(pair, max_pieces=8, max_obstacles=3)  # more padding than either needs
+    batch = track_files.stack_tracks(pair, max_pieces=8, max_obstacles=3)  # more padding than either needs
     keys = jax.random.split(jax.random.key(0), 2)
     run = jax.jit(lambda d, k: _episode(task, d, k))
     together = jax.jit(jax.vmap(lambda d, k: _episode(task, d, k)))(batch, keys)
@@ -64,7 +65,7 @@ def test_a_batch_of_two_tracks_gives_each_tracks_results_alone():
 
 def test_padding_does_not_change_the_observation_or_the_collision_test():
     task = vehicle.make_task("s", observation="preview")
-    padded = track_io.track_data(tracks.S_TRACK, max_pieces=9, max_obstacles=3)
+    padded = track_files.track_data(tracks.S_TRACK, max_pieces=9, max_obstacles=3)
     for pose in ([0.0, 0.0, 0.0, 3.0], [13.0, 7.0, 1.5, 2.0], [13.7, 8.0, 1.57, 3.0]):
         a, b = task.reset(jnp.asarray(pose)), task.reset(jnp.asarray(pose), padded)
         np.testing.assert_allclose(np.asarray(task.observation(a)), np.asarray(task.observation(b)), atol=1e-6)
@@ -99,7 +100,7 @@ def test_preview_observation_on_the_s_track():
 
 
 def test_random_start_draws_tracks_from_the_bank_and_starts_on_the_road():
-    bank = track_gen.training_bank(6)
+    bank = seed_sets.training_bank(6)
     start = vehicle.StartDistribution(lateral=0.3, heading=0.1, span=0.7, speed_min=0.2)
     task = vehicle.make_task(bank[0], start_distribution=start, train_tracks=bank)
     lengths = {round(t.length, 3): t for t in bank}
@@ -120,15 +121,15 @@ def test_random_start_draws_tracks_from_the_bank_and_starts_on_the_road():
 
 
 def test_training_bank_is_disjoint_from_the_test_set():
-    names = {t.name for t in track_gen.training_bank(50)}
-    assert names.isdisjoint({t.name for t in track_gen.test_tracks()})
+    names = {t.name for t in seed_sets.training_bank(50)}
+    assert names.isdisjoint({t.name for t in seed_sets.test_tracks()})
     with pytest.raises(InputError, match="train_tracks must be at most 10000"):
-        track_gen.training_bank(10_001)
+        seed_sets.training_bank(10_001)
 
 
 def test_tiny_ppo_on_random_tracks_improves_the_augmented_return():
     """A strong compute penalty on a bank of 8 generated tracks: PPO must learn to spend fewer levels."""
-    bank = track_gen.training_bank(8)
+    bank = seed_sets.training_bank(8)
     task = vehicle.make_task(bank[0], start_distribution=vehicle.StartDistribution(span=0.5), train_tracks=bank)
     space = ALPSpace(T_min=2, T_max=10)
     env = SchedulerEnv(task, mpc.MPCConfig(horizon=20, sampler=sampler.SamplerConfig(num_samples=32)), space, 1.0)
@@ -162,7 +163,7 @@ def test_train_config_names_the_bad_field_of_a_track_file(tmp_path):
     with pytest.raises(InputError, match='"start" must be'):
         ts.TrainConfig(track=str(path))
     good = tmp_path / "good.json"
-    track_io.save_track(tracks.S_TRACK, good)
+    track_files.save_track(tracks.S_TRACK, good)
     task = ts.TrainConfig(track=str(good)).make_task()
     assert task.track == tracks.S_TRACK and not task.train_tracks
     assert math.isclose(task.track.length, tracks.S_TRACK.length)

@@ -8,17 +8,18 @@ import jax
 import numpy as np
 import pytest
 
-from alpmbd.tasks import track_gen, tracks, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import collision, generator, seed_sets, tracks
 from alpmbd.validation import InputError
 
 N_TRACKS = 200
-CFG = track_gen.TrackGenConfig()
+CFG = generator.TrackGenConfig()
 HL, HW = CFG.vehicle_length / 2, CFG.vehicle_width / 2
 
 
 @pytest.fixture(scope="module")
 def generated():
-    return [track_gen.track_from_seed(seed) for seed in range(N_TRACKS)]
+    return [seed_sets.track_from_seed(seed) for seed in range(N_TRACKS)]
 
 
 def _poses(track, stations):
@@ -28,7 +29,7 @@ def _poses(track, stations):
 
 def _free_offsets(track, ds=0.2, dd=0.05):
     """Bool ``(stations, offsets)``: the footprint, oriented along the path at that lateral
-    offset, is clear of every obstacle (vehicle.py's separating-axis test), and the offsets."""
+    offset, is clear of every obstacle (the separating-axis test of vehicle/collision.py), and the offsets."""
     stations = np.linspace(0.0, track.length, int(track.length / ds) + 1)
     p = _poses(track, stations)
     reach = CFG.road_half_width - HW
@@ -38,7 +39,7 @@ def _free_offsets(track, ds=0.2, dd=0.05):
     cs, ss = np.broadcast_to(c, cx.shape), np.broadcast_to(s, cx.shape)
     hit = np.zeros(cx.shape, bool)
     for o in track.obstacles:
-        hit |= vehicle._obb_overlap(cx, cy, cs, ss, HL, HW, o.as_array().astype(np.float64), xp=np)
+        hit |= collision.obb_overlap(cx, cy, cs, ss, HL, HW, o.as_array().astype(np.float64), xp=np)
     return ~hit, offsets
 
 
@@ -97,9 +98,9 @@ def test_obstacles_are_off_the_start_and_goal_and_validate_track_agrees(generate
         for s in (0.0, track.length):
             x, y, th, _ = track.pose_at(s)
             for o in track.obstacles:
-                hit = vehicle._obb_overlap(x, y, math.cos(th), math.sin(th), HL, HW, o.as_array(), xp=np)
+                hit = collision.obb_overlap(x, y, math.cos(th), math.sin(th), HL, HW, o.as_array(), xp=np)
                 assert not hit, track.name
-        track_gen.validate_track(track)
+        generator.validate_track(track)
 
 
 def test_the_path_keeps_clear_of_itself(generated):
@@ -134,25 +135,25 @@ def test_the_distribution_covers_its_ranges(generated):
 
 
 def test_same_key_same_track_and_raw_keys_work():
-    a = track_gen.random_track(jax.random.key(7))
-    assert a == track_gen.random_track(jax.random.key(7))
-    assert a == track_gen.random_track(jax.random.PRNGKey(7))
-    assert a != track_gen.random_track(jax.random.key(8))
+    a = generator.random_track(jax.random.key(7))
+    assert a == generator.random_track(jax.random.key(7))
+    assert a == generator.random_track(jax.random.PRNGKey(7))
+    assert a != generator.random_track(jax.random.key(8))
     with pytest.raises(InputError, match="one PRNG key"):
-        track_gen.random_track(jax.random.split(jax.random.key(0), 2))
+        generator.random_track(jax.random.split(jax.random.key(0), 2))
 
 
 def test_test_seeds_are_held_out():
-    assert len(set(track_gen.TEST_SEEDS)) == 100
-    low, high = track_gen.TRAINING_SEED_RANGE
-    assert not set(track_gen.TEST_SEEDS) & set(range(low, high))
-    seeds = [track_gen.training_seed(k) for k in map(jax.random.key, range(100))]
+    assert len(set(seed_sets.TEST_SEEDS)) == 100
+    low, high = seed_sets.TRAINING_SEED_RANGE
+    assert not set(seed_sets.TEST_SEEDS) & set(range(low, high))
+    seeds = [seed_sets.training_seed(k) for k in map(jax.random.key, range(100))]
     assert all(low <= s < high for s in seeds) and len(set(seeds)) > 95
-    test_set = track_gen.test_tracks()
-    assert [t.name for t in test_set] == [f"gen-{s}" for s in track_gen.TEST_SEEDS]
-    assert test_set == track_gen.test_tracks()  # deterministic
-    assert test_set[0] == track_gen.track_from_seed(track_gen.TEST_SEEDS[0])
-    train = {track_gen.training_track(k) for k in map(jax.random.key, range(500, 520))}
+    test_set = seed_sets.test_tracks()
+    assert [t.name for t in test_set] == [f"gen-{s}" for s in seed_sets.TEST_SEEDS]
+    assert test_set == seed_sets.test_tracks()  # deterministic
+    assert test_set[0] == seed_sets.track_from_seed(seed_sets.TEST_SEEDS[0])
+    train = {seed_sets.training_track(k) for k in map(jax.random.key, range(500, 520))}
     assert len(train) == 20 and not {dataclasses.replace(t, name="") for t in train} & {
         dataclasses.replace(t, name="") for t in test_set
     }
@@ -160,33 +161,33 @@ def test_test_seeds_are_held_out():
 
 
 def test_validation_seeds_are_disjoint_from_training_and_test():
-    low, high = track_gen.TRAINING_SEED_RANGE
-    val = set(track_gen.VALIDATION_SEEDS)
-    assert len(val) == 50 and not val & set(track_gen.TEST_SEEDS) and not val & set(range(low, high))
-    tracks = track_gen.validation_tracks()
-    assert [t.name for t in tracks] == [f"gen-{s}" for s in track_gen.VALIDATION_SEEDS]
-    test_shapes = {dataclasses.replace(t, name="") for t in track_gen.test_tracks()}
+    low, high = seed_sets.TRAINING_SEED_RANGE
+    val = set(seed_sets.VALIDATION_SEEDS)
+    assert len(val) == 50 and not val & set(seed_sets.TEST_SEEDS) and not val & set(range(low, high))
+    tracks = seed_sets.validation_tracks()
+    assert [t.name for t in tracks] == [f"gen-{s}" for s in seed_sets.VALIDATION_SEEDS]
+    test_shapes = {dataclasses.replace(t, name="") for t in seed_sets.test_tracks()}
     assert not {dataclasses.replace(t, name="") for t in tracks} & test_shapes
 
 
 def test_validate_track_rejects_a_blocked_road_only():
     wall = tracks.Obstacle(cx=3.0, cy=0.0, half_length=0.5, half_width=2.5)  # across the S's first straight
     with pytest.raises(InputError, match=r"block the whole road at arc length 2\.\d m"):
-        track_gen.validate_track(dataclasses.replace(tracks.S_TRACK, obstacles=(wall,)))
+        generator.validate_track(dataclasses.replace(tracks.S_TRACK, obstacles=(wall,)))
     narrow = dataclasses.replace(wall, cy=0.15, half_width=2.25)  # 0.4 m free on the right, 0.1 m on the left
     with pytest.raises(InputError, match="block the whole road"):
-        track_gen.validate_track(dataclasses.replace(tracks.S_TRACK, obstacles=(narrow,)))
+        generator.validate_track(dataclasses.replace(tracks.S_TRACK, obstacles=(narrow,)))
     passable = dataclasses.replace(wall, cy=0.5, half_width=2.25)  # 0.75 m free on the right
-    track_gen.validate_track(dataclasses.replace(tracks.S_TRACK, obstacles=(passable,)))
+    generator.validate_track(dataclasses.replace(tracks.S_TRACK, obstacles=(passable,)))
     for track in tracks.TRACKS.values():
-        track_gen.validate_track(track)
+        generator.validate_track(track)
 
 
 def test_frenet_reach_is_exact_on_a_straight_and_counts_the_bulge_on_an_arc():
     box = tracks.Obstacle(cx=5.0, cy=1.0, half_length=1.0, half_width=0.5)  # left of the x axis
-    assert track_gen.frenet_reach(box, (0.0, 0.0, 0.0, 0.0), +1) == pytest.approx((-0.5, 1.5))
+    assert generator.frenet_reach(box, (0.0, 0.0, 0.0, 0.0), +1) == pytest.approx((-0.5, 1.5))
     # on a left arc of radius 8, the same box tangent at the arc's start, centred 1 m left of it
-    inner, outer = track_gen.frenet_reach(dataclasses.replace(box, cx=0.0), (0.0, 0.0, 0.0, 1 / 8), +1)
+    inner, outer = generator.frenet_reach(dataclasses.replace(box, cx=0.0), (0.0, 0.0, 0.0, 1 / 8), +1)
     assert inner == pytest.approx(-(0.5 - (math.hypot(1.0, 7.5) - 7.5)))  # corners bulge outward
     assert outer == pytest.approx(1.5)
 
@@ -200,19 +201,19 @@ def test_config_defaults_match_the_vehicle_and_bad_configs_are_refused():
         p.yaw_rate_bounds[1],
     )
     with pytest.raises(InputError, match="min_gap"):
-        track_gen.TrackGenConfig(min_gap=0.5)
+        generator.TrackGenConfig(min_gap=0.5)
     with pytest.raises(InputError, match="obstacle_max_kappa"):
-        track_gen.TrackGenConfig(obstacle_max_kappa=0.3)
+        generator.TrackGenConfig(obstacle_max_kappa=0.3)
     with pytest.raises(InputError, match="max_kappa"):
-        track_gen.TrackGenConfig(max_kappa=0.6)
+        generator.TrackGenConfig(max_kappa=0.6)
     with pytest.raises(InputError, match="straight_prob"):
-        track_gen.TrackGenConfig(straight_prob=1.5)
+        generator.TrackGenConfig(straight_prob=1.5)
     # obstacles too long for any piece: tracks that need one cannot be made, and say so
-    tight = track_gen.TrackGenConfig(obstacle_half_length_range=(7.0, 8.0), max_attempts=3)
+    tight = generator.TrackGenConfig(obstacle_half_length_range=(7.0, 8.0), max_attempts=3)
     outcomes = []
     for seed in range(8):
         try:
-            outcomes.append(len(track_gen.random_track(jax.random.key(seed), tight).obstacles))
+            outcomes.append(len(generator.random_track(jax.random.key(seed), tight).obstacles))
         except InputError as e:
             assert "max_attempts = 3" in str(e)
             outcomes.append(None)
@@ -220,10 +221,10 @@ def test_config_defaults_match_the_vehicle_and_bad_configs_are_refused():
 
 
 def test_plot_tracks_writes_a_small_png(tmp_path):
-    from alpmbd.tasks import track_plots
+    from alpmbd.tasks.vehicle import plots
 
-    path = track_plots.plot_tracks([track_gen.track_from_seed(0), tracks.S_TRACK], tmp_path / "t.png", columns=2)
+    path = plots.plot_tracks([seed_sets.track_from_seed(0), tracks.S_TRACK], tmp_path / "t.png", columns=2)
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and 1_000 < len(data) < 300_000
     with pytest.raises(InputError, match="at least one track"):
-        track_plots.plot_tracks([], tmp_path / "none.png")
+        plots.plot_tracks([], tmp_path / "none.png")

@@ -8,7 +8,7 @@ import pytest
 
 from alpmbd import cli, validation
 from alpmbd.experiments import evaluate, track_sets
-from alpmbd.tasks import track_gen, track_io
+from alpmbd.tasks.vehicle import generator, seed_sets, track_files
 
 PINNED = {
     "val": "12ac34a9a5475c07ce53087f42b43192937a1a6bb8df845557e2d7936c5b5275",
@@ -29,20 +29,20 @@ def test_the_sets_have_their_sizes_and_share_no_track():
     sizes = {g: len(f()) for g, f in track_sets.TRACK_GROUPS.items()}
     assert sizes == {"val": 50, "dev": 50, "test": 100, "ood": 40}
     keys = [track_sets.geometry_key(t) for f in track_sets.TRACK_GROUPS.values() for t in f()]
-    bank = {track_sets.geometry_key(t) for t in track_gen.training_bank(64)}
+    bank = {track_sets.geometry_key(t) for t in seed_sets.training_bank(64)}
     assert len(set(keys)) == len(keys) and bank.isdisjoint(keys)
-    seeds = [*track_gen.VALIDATION_SEEDS, *track_gen.DEV_SEEDS, *track_gen.TEST_SEEDS, *track_gen.OOD_SEEDS]
-    low, high = track_gen.TRAINING_SEED_RANGE
+    seeds = [*seed_sets.VALIDATION_SEEDS, *seed_sets.DEV_SEEDS, *seed_sets.TEST_SEEDS, *seed_sets.OOD_SEEDS]
+    low, high = seed_sets.TRAINING_SEED_RANGE
     assert len(set(seeds)) == len(seeds) and not any(low <= s < high for s in seeds)
 
 
 def test_the_ood_set_is_shifted_as_documented():
-    ood, train = track_gen.ood_tracks(), track_gen.test_tracks()
+    ood, train = seed_sets.ood_tracks(), seed_sets.test_tracks()
     assert min(t.length for t in ood) >= 60.0 > max(t.length for t in train)
     assert all(2 <= len(t.obstacles) <= 5 for t in ood) and max(len(t.obstacles) for t in ood) == 5
     for t in ood:  # the gap rule still holds: no road is blocked
-        track_gen.validate_track(t)
-    first = [track_io.track_from_json(track_io.track_to_json(t)).obstacles[0] for t in ood]
+        generator.validate_track(t)
+    first = [track_files.track_from_json(track_files.track_to_json(t)).obstacles[0] for t in ood]
     near_start = [o for o, t in zip(first, ood, strict=True) if abs(complex(o.cx, o.cy) - complex(*t.start[:2])) < 4.5]
     assert near_start, "some ood episodes start just before an obstacle"
 
@@ -58,7 +58,7 @@ def test_a_track_given_twice_is_refused_also_under_another_name(tmp_path):
         track_sets.resolve_tracks("gen-10003,gen-010003")
     with pytest.raises(validation.InputError, match=r"'gen-10003' twice \(in 'dev' and in 'gen-10003'\)"):
         track_sets.resolve_tracks("dev,gen-10003")
-    copy = track_io.save_track(track_gen.test_tracks()[3], tmp_path / "renamed.json")
+    copy = track_files.save_track(seed_sets.test_tracks()[3], tmp_path / "renamed.json")
     data = json.loads(copy.read_text()) | {"name": "mine"}
     copy.write_text(json.dumps(data))
     with pytest.raises(validation.InputError, match=r"twice \(in 'test' and in '.*renamed.json'\)"):
@@ -68,10 +68,10 @@ def test_a_track_given_twice_is_refused_also_under_another_name(tmp_path):
 
 def test_a_generated_seed_past_32_bits_is_refused():
     with pytest.raises(validation.InputError, match=r"seed must lie in \[0, 2\^32 - 1 = 4294967295\], got 4294967296"):
-        track_gen.track_from_seed(2**32)
+        seed_sets.track_from_seed(2**32)
     with pytest.raises(validation.InputError, match=r"'gen-4294977296', whose seed must lie in \[0, 2\^32 - 1"):
         track_sets.parse_tracks("val,gen-4294977296")  # 2^32 + 10_000 would repeat gen-10000
-    assert track_gen.track_from_seed(2**32 - 1).name == "gen-4294967295"
+    assert seed_sets.track_from_seed(2**32 - 1).name == "gen-4294967295"
 
 
 @pytest.mark.parametrize(

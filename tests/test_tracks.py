@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd.tasks import tracks
+from alpmbd.tasks.vehicle import tracks
 
 
 def _random_queries(track, n, seed):
@@ -66,7 +66,7 @@ def test_pieces_chain_continuously_and_the_eight_closes():
 
 
 def test_pose_at_walks_the_pieces_and_rejects_bad_arc_lengths():
-    from alpmbd.tasks.tracks import S_TRACK
+    from alpmbd.tasks.vehicle.tracks import S_TRACK
     from alpmbd.validation import InputError
 
     assert S_TRACK.pose_at(0.0) == (*S_TRACK.start, 0)

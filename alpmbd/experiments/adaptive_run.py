@@ -15,8 +15,8 @@ import numpy as np
 
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.experiments import common, vehicle_tracking
-from alpmbd.tasks import tracks as tracks_lib
 from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import tracks as tracks_lib
 
 
 def obstacle_distance(task: vehicle.VehicleTask, pose: np.ndarray) -> float:

@@ -5,7 +5,7 @@ schedule parameters) or a :class:`PolicyScheduler` (a trained scheduler policy: 
 likely ``(T, schedule)`` from the task's observation at every step). :func:`evaluate_episodes`
 runs every ``(track, seed j)`` episode (:func:`alpmbd.mpc.run_episode`, or
 :func:`alpmbd.mpc.run_scheduled_episode` for a policy) under one ``jit`` of a ``vmap`` over
-batches, every track padded to one shape (:func:`alpmbd.tasks.track_io.stack_tracks`), and
+batches, every track padded to one shape (:func:`alpmbd.tasks.vehicle.track_files.stack_tracks`), and
 measures the per-step latency of the compiled controller at every ``T`` the episodes used.
 """
 
@@ -47,8 +47,9 @@ from alpmbd.experiments.episode_schedulers import (  # noqa: F401  (re-exported)
     policy_observation,
     policy_scheduler,
 )
-from alpmbd.tasks import track_io, vehicle
-from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
+from alpmbd.tasks.vehicle import tracks as tracks_lib
 
 
 def evaluate_episodes(
@@ -117,7 +118,7 @@ def evaluate_episodes(
     task = vehicle.make_task(track_list[0], observation=observation)
     sampler_config = scheduler.method.config if isinstance(scheduler, FixedScheduler) else scheduler.sampler
     config = mpc.MPCConfig(horizon=horizon, sampler=sampler_config)
-    stacked = track_io.stack_tracks(track_list)
+    stacked = track_files.stack_tracks(track_list)
     num_steps = int(np.max(np.asarray(task.step_limit(stacked.length))))
 
     episodes = [(i, j) for i in range(len(track_list)) for j in range(seeds)]

@@ -15,7 +15,8 @@ from alpmbd import mpc
 from alpmbd.adaptive.controller import AdaptiveController, choose_schedule
 from alpmbd.adaptive.policy import SchedulerPolicy
 from alpmbd.experiments.episode_schedulers import MIN_LATENCY_CALLS, FixedScheduler, Scheduler
-from alpmbd.tasks import track_io, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
 
 
 # -- the batched episodes -----------------------------------------------------------------------
@@ -147,7 +148,7 @@ def fixed_latency(
     task: vehicle.VehicleTask,
     scheduler: FixedScheduler,
     config: mpc.MPCConfig,
-    track: track_io.TrackData,
+    track: track_files.TrackData,
     calls: int = MIN_LATENCY_CALLS,
     seed: int = 0,
 ) -> dict[int, dict]:
@@ -170,7 +171,7 @@ def _measure_latency(
     task: vehicle.VehicleTask,
     scheduler: Scheduler,
     config: mpc.MPCConfig,
-    stacked: track_io.TrackData,
+    stacked: track_files.TrackData,
     outputs: dict,
     episodes: list[tuple[int, int]],
     used_T: list[int],

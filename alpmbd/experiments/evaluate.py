@@ -10,7 +10,7 @@ and ``j = 0 .. seeds-1``; the episode key is ``fold_in(key(seed + j), track_inde
 All episodes run as whole episodes (:func:`alpmbd.mpc.run_episode`, or
 :func:`alpmbd.mpc.run_scheduled_episode` for a policy) under one ``jit`` of a ``vmap``
 over batches of ``batch`` episodes, every track padded to one shape
-(:func:`alpmbd.tasks.track_io.stack_tracks`) and every episode scanned for the largest
+(:func:`alpmbd.tasks.vehicle.track_files.stack_tracks`) and every episode scanned for the largest
 step limit of the set, so the whole set compiles once.
 
 Runtime is measured, not assumed: the latency of one compiled per-step controller call

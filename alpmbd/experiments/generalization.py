@@ -26,7 +26,8 @@ import numpy as np
 from alpmbd import io, provenance, validation
 from alpmbd.experiments import adaptive_run, common, compute_map, table2
 from alpmbd.policies import SHIPPED_POLICY
-from alpmbd.tasks import track_io, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,7 +53,7 @@ class GeneralizationConfig:
     oracle: bool = False
 
     def __post_init__(self) -> None:
-        track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
+        track_files.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_positive("near_m", self.near_m)
         validation.check_positive("temperature", self.temperature)
@@ -133,7 +134,7 @@ def run(config: GeneralizationConfig, out: Path, progress: bool = True) -> dict:
         )
     io.write_json(out / "generalization.json", payload)
     adaptive_run.plot_choices(
-        track_io.resolve_track(config.track),
+        track_files.resolve_track(config.track),
         episodes[0],
         out / "generalization.png",
         f"{row['method']} (trained on {trained_on}) on unseen '{config.track}'",

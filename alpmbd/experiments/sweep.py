@@ -30,7 +30,8 @@ import jax
 from alpmbd import io, mpc, provenance, validation
 from alpmbd.experiments import common, evaluate, pareto_plot, sweep_target, track_sets
 from alpmbd.experiments.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
-from alpmbd.tasks import track_io, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
 """LP-MBD's ``sigma_max`` values of the grid."""
@@ -240,7 +241,7 @@ def _retime(config: SweepConfig, out: Path, points, schedulers, track_list, prog
 
     from tqdm import tqdm
 
-    stacked = track_io.stack_tracks(track_list)  # the padding evaluate_episodes timed with
+    stacked = track_files.stack_tracks(track_list)  # the padding evaluate_episodes timed with
     first = jax.tree_util.tree_map(lambda x: x[0], stacked)
     task = vehicle.make_task(track_list[0])
     for point, scheduler in tqdm(

@@ -27,7 +27,8 @@ from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
 from alpmbd.experiments import adaptive_run, common, risk, vehicle_tracking
 from alpmbd.policies import SHIPPED_POLICY
-from alpmbd.tasks import track_io, vehicle
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
 
 PAPER_TABLE2 = [
     {"method": "VP-MBD", "T": "17", "sigma_max": "-", "reward": "-3498 ± 116", "runtime_ms": "38.3"},
@@ -73,7 +74,7 @@ class Table2Config:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
+        track_files.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("T", self.T, 2)
         validation.check_positive("temperature", self.temperature)
@@ -290,7 +291,10 @@ def run(config: Table2Config, out: Path, progress: bool = True) -> dict:
     io.write_json(out / "table2.json", payload)
     io.write_text(out / "table2.md", to_markdown(payload))
     adaptive_run.plot_choices(
-        track_io.resolve_track(config.track), episodes[0], out / "table2.png", f"{adaptive} on '{config.track}', seed 0"
+        track_files.resolve_track(config.track),
+        episodes[0],
+        out / "table2.png",
+        f"{adaptive} on '{config.track}', seed 0",
     )
     return payload
 

@@ -9,7 +9,7 @@ tracks (below), a registered track (``s``, ``oval``, ``eight``), a generated one
 | ``val`` | 50, seeds 20_000 .. 20_049 | every choice after training (the default of ``evaluate`` and ``sweep``) |
 | ``dev`` | 50, seeds 10_000 .. 10_049 | development: the former test set, already looked at |
 | ``test`` | 100, seeds 30_000 .. 30_099 | sealed: evaluated once, for the final candidate |
-| ``ood`` | 40, seeds 40_000 .. 40_039 of :data:`~alpmbd.tasks.track_gen.OOD_CONFIG` | sealed, a shifted distribution |
+| ``ood`` | 40, seeds 40_000 .. 40_039 of ``seed_sets.OOD_CONFIG`` | sealed, a shifted distribution |
 
 Every set is pinned by :func:`set_hash` (``tests/test_track_sets.py``): a change of the
 generator or of NumPy's stream that would silently swap a set fails there. A ``--tracks``
@@ -24,8 +24,8 @@ import json
 from collections.abc import Callable, Sequence
 
 from alpmbd import validation
-from alpmbd.tasks import track_gen, track_io
-from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks.vehicle import seed_sets, track_files
+from alpmbd.tasks.vehicle import tracks as tracks_lib
 
 VALIDATION_GROUP = "val"
 """The ``--tracks`` name of the 50 validation tracks: every choice is made on them."""
@@ -40,10 +40,10 @@ OOD_GROUP = "ood"
 """The ``--tracks`` name of the 40 sealed out-of-distribution tracks."""
 
 TRACK_GROUPS: dict[str, Callable[[], tuple[tracks_lib.Track, ...]]] = {
-    VALIDATION_GROUP: track_gen.validation_tracks,
-    DEV_GROUP: track_gen.dev_tracks,
-    TEST_GROUP: track_gen.test_tracks,
-    OOD_GROUP: track_gen.ood_tracks,
+    VALIDATION_GROUP: seed_sets.validation_tracks,
+    DEV_GROUP: seed_sets.dev_tracks,
+    TEST_GROUP: seed_sets.test_tracks,
+    OOD_GROUP: seed_sets.ood_tracks,
 }
 """Named sets of generated tracks that ``--tracks`` accepts beside single tracks."""
 
@@ -53,14 +53,14 @@ SEALED_GROUPS: tuple[str, ...] = (TEST_GROUP, OOD_GROUP)
 
 def geometry_key(track: tracks_lib.Track) -> str:
     """A track's geometry as canonical JSON (its name left out): equal for the same track under two names."""
-    payload = track_io.track_to_json(track)
+    payload = track_files.track_to_json(track)
     payload.pop("name")
     return json.dumps(payload, sort_keys=True)
 
 
 def set_hash(track_list: Sequence[tracks_lib.Track]) -> str:
     """SHA-256 (hex) of the tracks' canonical JSON, names and order included: pins a set's contents."""
-    text = json.dumps([track_io.track_to_json(t) for t in track_list], sort_keys=True)
+    text = json.dumps([track_files.track_to_json(t) for t in track_list], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -73,15 +73,15 @@ def parse_tracks(spec: str) -> tuple[str, ...]:
     parts = tuple(p.strip() for p in str(spec).split(","))
     allowed = (*TRACK_GROUPS, *tracks_lib.TRACKS)
     for part in parts:
-        seed = track_io.generated_seed(part)
+        seed = track_files.generated_seed(part)
         if part not in allowed and not part.lower().endswith(".json") and seed is None:
             raise validation.InputError(
                 f"tracks must be {', '.join(allowed)}, gen-<seed> or a path ending in .json (comma-separated); "
                 f"got {part!r}."
             )
-        if seed is not None and seed > track_gen.MAX_SEED:
+        if seed is not None and seed > seed_sets.MAX_SEED:
             raise validation.InputError(
-                f"tracks names {part!r}, whose seed must lie in [0, 2^32 - 1 = {track_gen.MAX_SEED}]."
+                f"tracks names {part!r}, whose seed must lie in [0, 2^32 - 1 = {seed_sets.MAX_SEED}]."
             )
     seen = [p for i, p in enumerate(parts) if p in parts[:i]]
     if seen:
@@ -100,7 +100,7 @@ def resolve_tracks(spec: str) -> tuple[tuple[tracks_lib.Track, ...], tuple[str, 
     groups: list[str] = []
     where: dict[str, str] = {}
     for group in parse_tracks(spec):
-        members = TRACK_GROUPS[group]() if group in TRACK_GROUPS else (track_io.resolve_track(group),)
+        members = TRACK_GROUPS[group]() if group in TRACK_GROUPS else (track_files.resolve_track(group),)
         for track in members:
             key = geometry_key(track)
             if key in where:

@@ -13,7 +13,8 @@ from alpmbd.adaptive import ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import Space, make_space, space_kinds
-from alpmbd.tasks import registry, track_io, vehicle
+from alpmbd.tasks import registry, vehicle
+from alpmbd.tasks.vehicle import track_files
 
 RANDOM_TRACKS = registry.RANDOM_TRACKS
 """The ``track`` value that trains on the distribution of generated tracks."""
@@ -36,7 +37,7 @@ class TrainConfig:
       scheduler: a registered scheduler space (:func:`alpmbd.adaptive.spaces.space_kinds`):
         ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
       track: ``random`` (default): every episode drives a track drawn from a bank of
-        ``train_tracks`` generated training tracks (:func:`alpmbd.tasks.track_gen.training_bank`,
+        ``train_tracks`` generated training tracks (:func:`alpmbd.tasks.vehicle.seed_sets.training_bank`,
         seeds disjoint from every evaluation set); or one fixed track, a registered name
         (``s``, ``oval``, ``eight``) or a ``.json`` track file.
       train_tracks: size of the bank of generated tracks (with ``track = random``), >= 1.
@@ -109,7 +110,7 @@ class TrainConfig:
             object.__setattr__(self, "task_options", tuple((k, getattr(typed, k)) for k, _ in self.task_options))
         validation.check_choice("scheduler", self.scheduler, space_kinds())
         if self.track != RANDOM_TRACKS:
-            track_io.resolve_track(self.track)  # one sentence for an unknown name or a malformed file
+            track_files.resolve_track(self.track)  # one sentence for an unknown name or a malformed file
         validation.check_int_at_least("train_tracks", self.train_tracks, 1)
         validation.check_choice("observation", self.observation, vehicle.OBSERVATIONS)
         validation.check_int_at_least("num_samples", self.num_samples, 1)

@@ -20,8 +20,9 @@ import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
 from alpmbd.experiments import common
-from alpmbd.tasks import track_io, vehicle
-from alpmbd.tasks import tracks as tracks_lib
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
+from alpmbd.tasks.vehicle import tracks as tracks_lib
 
 T_LIMIT = 2**31 - 1
 """Largest ``T`` (the sampler carries it as an int32)."""
@@ -61,7 +62,7 @@ class VehicleRunConfig:
 
     def __post_init__(self) -> None:
         validation.check_choice("method", self.method, methods.method_names())
-        track_io.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
+        track_files.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("T", self.T, 2)
         if self.T > T_LIMIT:
             raise validation.InputError(f"T must be an integer in [2, {T_LIMIT}] (int32), got {self.T}.")
@@ -192,7 +193,7 @@ def draw_track(ax, track: tracks_lib.Track) -> None:
 def plot(payload: dict, episodes: list[dict], path: Path) -> None:
     """Track, obstacle, every seed's driven trajectory, start and goal points."""
     plt = common.pyplot()
-    track = track_io.resolve_track(payload["track"])
+    track = track_files.resolve_track(payload["track"])
     fig, ax = plt.subplots(figsize=(7, 6))
     draw_track(ax, track)
     for i, e in enumerate(episodes):
@@ -212,7 +213,7 @@ def animate(payload: dict, episode: dict, path: Path, every: int = 3) -> None:
     from matplotlib.patches import Rectangle
     from matplotlib.transforms import Affine2D
 
-    track = track_io.resolve_track(payload["track"])
+    track = track_files.resolve_track(payload["track"])
     params = payload["task"]
     fig, ax = plt.subplots(figsize=(5, 4.5))
     draw_track(ax, track)

@@ -17,7 +17,7 @@ The training code passes the task's metrics pytree through untouched (as
 generic code names a task-specific metric; an experiment that knows its task reads its
 fields (the vehicle's ``metrics.collision``).
 
-``alpmbd/tasks/vehicle.py`` (kinematic vehicle on a track) and
+``alpmbd/tasks/vehicle/task.py`` (kinematic vehicle on a track) and
 ``alpmbd/tasks/point_gate.py`` (a 2-D point mass through a moving gate) implement both.
 
 A third, :class:`OpenLoopTask`, is what the paper's Table I optimizes: one reset state and

@@ -237,13 +237,14 @@ def vehicle_training_task(
     start_speed_min: float = 0.2,
 ):
     """The vehicle on ``track`` (or a bank of generated tracks) starting from a :class:`StartDistribution`."""
-    from alpmbd.tasks import track_gen, vehicle
+    from alpmbd.tasks import vehicle
+    from alpmbd.tasks.vehicle import seed_sets
 
     starts = vehicle.StartDistribution(
         lateral=start_lateral, heading=start_heading, span=start_span, speed_min=start_speed_min
     )
     if track == RANDOM_TRACKS:
-        bank = track_gen.training_bank(train_tracks)
+        bank = seed_sets.training_bank(train_tracks)
         return vehicle.make_task(bank[0], start_distribution=starts, observation=observation, train_tracks=bank)
     return vehicle.make_task(track, start_distribution=starts, observation=observation)
 

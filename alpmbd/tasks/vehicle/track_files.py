@@ -16,7 +16,7 @@ the straight past the goal) padded to ``max_pieces`` and the obstacles padded to
 :data:`FAR` metres away, padding obstacles are zero-size rectangles there, so neither
 ever wins a nearest-point query nor overlaps a footprint near the track; a query window
 must start at :func:`window_first` (which clips to the track's real piece count, as
-:func:`~alpmbd.tasks.tracks.project` does on the unpadded pieces) for results to be
+:func:`~alpmbd.tasks.vehicle.tracks.project` does on the unpadded pieces) for results to be
 identical to the unpadded track's.
 """
 
@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import io, validation
-from alpmbd.tasks import track_gen, tracks
+from alpmbd.tasks.vehicle import seed_sets, tracks
 
 Array = jax.Array
 FIELDS = ("name", "start", "segments", "obstacles")
@@ -149,14 +149,14 @@ def generated_seed(text: str) -> int | None:
 
 def resolve_track(spec: str | Path) -> tracks.Track:
     """A track by name: registered (``s``, ``oval``, ``eight``), generated (``gen-<seed>``,
-    :func:`alpmbd.tasks.track_gen.track_from_seed`), or a track file whose path ends in ``.json``."""
+    :func:`alpmbd.tasks.vehicle.seed_sets.track_from_seed`), or a track file whose path ends in ``.json``."""
     text = str(spec)
     if text in tracks.TRACKS:
         return tracks.TRACKS[text]
     if text.lower().endswith(".json"):
         return load_track(text)
     if (seed := generated_seed(text)) is not None:
-        return track_gen.track_from_seed(seed)
+        return seed_sets.track_from_seed(seed)
     raise validation.InputError(
         f"track must be one of {', '.join(tracks.TRACKS)}, gen-<seed> or a path ending in .json; got {text!r}."
     )
@@ -171,7 +171,7 @@ class TrackData(NamedTuple):
     traced :class:`TrackData` (a batch under ``vmap``, a state's field) holds JAX arrays.
 
     Attributes:
-      pieces: :class:`~alpmbd.tasks.tracks.Pieces`, each ``(P,)`` float32; the first
+      pieces: :class:`~alpmbd.tasks.vehicle.tracks.Pieces`, each ``(P,)`` float32; the first
         ``num_pieces`` are the track's (segments, then the straight past the goal), the rest
         zero-length pieces at ``(FAR, FAR)``.
       piece_mask: ``(P,)`` bool, True for the track's pieces.
@@ -234,8 +234,8 @@ def track_data(track: tracks.Track, max_pieces: int, max_obstacles: int, extensi
 def window_first(data: TrackData, piece: Array | int, window: int) -> Array:
     """First piece of a ``window``-piece query at ``piece``, clipped to the real pieces (int32).
 
-    Pass it as ``first`` to :func:`~alpmbd.tasks.tracks.project` or
-    :func:`~alpmbd.tasks.tracks.piece_frames` on ``data.pieces``: the window then holds
+    Pass it as ``first`` to :func:`~alpmbd.tasks.vehicle.tracks.project` or
+    :func:`~alpmbd.tasks.vehicle.tracks.piece_frames` on ``data.pieces``: the window then holds
     the same pieces as on the unpadded track, so every result is the same.
     """
     return jnp.clip(jnp.asarray(piece, jnp.int32), 0, jnp.maximum(data.num_pieces - window, 0))

@@ -1,4 +1,4 @@
-"""Procedurally generated tracks: a distribution to train on, and fixed validation, development and sealed sets.
+"""Procedurally generated tracks: the random track distribution and its gap rule.
 
 A track chains ``straight`` pieces and circular ``arc`` pieces (piece lengths uniform in
 ``piece_length_range``, an arc's ``|kappa|`` uniform in ``[min_kappa, max_kappa]``, at most
@@ -30,22 +30,8 @@ The path itself never comes back near itself: path points more than
 touch and an obstacle (inside its own road) never blocks another stretch. Tracks breaking a
 rule are rejected and redrawn (at most ``max_attempts`` times), so every returned track
 satisfies all of them by construction; ``tests/test_track_gen.py`` checks the result with
-an independent footprint sweep.
-
-**The sets** (seed ranges, disjoint; every set's tracks are pinned by a hash in
-``tests/test_track_sets.py``):
-
-* training: ``[0, 10_000)`` (:data:`TRAINING_SEED_RANGE`; :func:`training_track`,
-  :func:`training_bank`);
-* ``dev``: :data:`DEV_SEEDS` (10_000 .. 10_049), the former test set: results on it were
-  looked at while the shipped policy was made, so it is for development, not for claims;
-* ``val``: :data:`VALIDATION_SEEDS` (20_000 .. 20_049), where every choice after training
-  is made (temperature, ``sigma_init``, observation, network, ``w_T``, which run ships);
-* ``test``: :data:`TEST_SEEDS` (30_000 .. 30_099), sealed: evaluated once, for the final
-  candidate;
-* ``ood``: :data:`OOD_SEEDS` (40_000 .. 40_039) drawn from :data:`OOD_CONFIG`, a shifted
-  distribution (longer tracks, 2 to 5 obstacles, half the spacing, obstacles on sharper
-  bends and just after the start), sealed like ``test``.
+an independent footprint sweep. The named sets drawn from this distribution (training,
+``dev``, ``val``, ``test``, ``ood``) are :mod:`~alpmbd.tasks.vehicle.seed_sets`.
 
 Units: metres and radians. The generator runs on the host (NumPy), once per track, with a
 NumPy generator seeded from the JAX key: the same key always gives the same track.
@@ -54,32 +40,13 @@ NumPy generator seeded from the JAX key: the same key always gives the same trac
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 
 import jax
 import numpy as np
 
 from alpmbd import validation
-from alpmbd.tasks import tracks
-
-DEV_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_050))
-"""The development tracks (the former test set, looked at while the shipped policy was made)."""
-
-VALIDATION_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_050))
-"""The validation tracks: every choice after training is made on them; disjoint from the others."""
-
-TEST_SEEDS: tuple[int, ...] = tuple(range(30_000, 30_100))
-"""The sealed test tracks: ``track_from_seed(s)`` for these 100 seeds, evaluated once for the final candidate."""
-
-OOD_SEEDS: tuple[int, ...] = tuple(range(40_000, 40_040))
-"""The sealed out-of-distribution tracks: ``track_from_seed(s, OOD_CONFIG)`` for these 40 seeds."""
-
-MAX_SEED = 2**32 - 1
-"""The largest generated-track seed (``jax.random.key`` keeps 32 bits of a seed)."""
-
-TRAINING_SEED_RANGE: tuple[int, int] = (0, 10_000)
-"""Training tracks are ``track_from_seed(s)`` with ``s`` in ``[low, high)``, disjoint from every evaluation set."""
+from alpmbd.tasks.vehicle import tracks
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,22 +134,6 @@ class TrackGenConfig:
     def self_separation(self) -> float:
         """Arc-length separation (m) beyond which path points keep ``self_clearance`` apart."""
         return 0.5 * math.pi * self.self_clearance
-
-
-OOD_CONFIG = TrackGenConfig(
-    length_range=(60.0, 100.0),
-    max_obstacles=5,
-    min_obstacles=2,
-    obstacle_spacing=3.0,
-    obstacle_max_kappa=0.2,
-    along_margin=1.0,
-    start_clearance=2.0,
-)
-"""The shifted generator of the ``ood`` set: tracks 60-100 m long (30-60 m in training), 2 to 5
-obstacles (0 to 3), 3 m of path between obstacles (6 m), obstacles on pieces curving up to
-0.2 per m (0.125) with 1 m of margin (1.5 m), and the first obstacle as close as 2 m after the
-start (6 m), so some episodes start just before an obstacle. The gap rule still holds: every
-obstacle leaves a corridor of ``min_gap`` free, so no road is blocked."""
 
 
 # -- sampling the path ----------------------------------------------------------------------
@@ -405,69 +356,3 @@ def validate_track(
             f"track {track.name!r}: obstacles block the whole road at arc length {at:.1f} m (no {vehicle_length:g} m x "
             f"{vehicle_width:g} m footprint along the path fits within {road_half_width:g} m of it)."
         )
-
-
-# -- training and test tracks ---------------------------------------------------------------
-def track_from_seed(seed: int, config: TrackGenConfig = TrackGenConfig()) -> tracks.Track:
-    """The generated track of an integer seed in ``[0, 2^32)``, named ``gen-<seed>``.
-
-    Raises :class:`~alpmbd.validation.InputError` for a seed outside that range (``jax.random.key``
-    keeps 32 bits, so a larger seed would silently repeat a smaller one's track).
-    """
-    validation.check_int_at_least("seed", seed, 0)
-    if int(seed) > MAX_SEED:
-        raise validation.InputError(f"a generated track's seed must lie in [0, 2^32 - 1 = {MAX_SEED}], got {seed}.")
-    return random_track(jax.random.key(int(seed)), config, name=f"gen-{int(seed)}")
-
-
-def training_seed(key: jax.Array) -> int:
-    """A training seed drawn uniformly from :data:`TRAINING_SEED_RANGE` (never one of an evaluation set)."""
-    return int(jax.random.randint(key, (), *TRAINING_SEED_RANGE))
-
-
-def training_track(key: jax.Array, config: TrackGenConfig = TrackGenConfig()) -> tracks.Track:
-    """A random training track: :func:`track_from_seed` of :func:`training_seed`."""
-    return track_from_seed(training_seed(key), config)
-
-
-@functools.lru_cache(maxsize=8)
-def _tracks_of(seeds: tuple[int, ...], config: TrackGenConfig) -> tuple[tracks.Track, ...]:
-    return tuple(track_from_seed(s, config) for s in seeds)
-
-
-def dev_tracks() -> tuple[tracks.Track, ...]:
-    """The 50 development tracks of :data:`DEV_SEEDS`, in order (the former test set)."""
-    return _tracks_of(DEV_SEEDS, TrackGenConfig())
-
-
-def validation_tracks() -> tuple[tracks.Track, ...]:
-    """The 50 validation tracks of :data:`VALIDATION_SEEDS`, in order (every choice after training)."""
-    return _tracks_of(VALIDATION_SEEDS, TrackGenConfig())
-
-
-def test_tracks() -> tuple[tracks.Track, ...]:
-    """The 100 sealed test tracks of :data:`TEST_SEEDS`, in order (call it as ``track_gen.test_tracks()``)."""
-    return _tracks_of(TEST_SEEDS, TrackGenConfig())
-
-
-test_tracks.__test__ = False  # not a pytest test, even when imported into a test module
-
-
-def ood_tracks() -> tuple[tracks.Track, ...]:
-    """The 40 sealed out-of-distribution tracks of :data:`OOD_SEEDS` from :data:`OOD_CONFIG`, in order."""
-    return _tracks_of(OOD_SEEDS, OOD_CONFIG)
-
-
-@functools.lru_cache(maxsize=4)
-def training_bank(count: int, config: TrackGenConfig = TrackGenConfig()) -> tuple[tracks.Track, ...]:
-    """The first ``count`` training tracks, seeds ``0 .. count - 1`` (a fixed bank; training draws one per episode).
-
-    Cached: generating a track takes a few milliseconds on the host.
-    """
-    low, high = TRAINING_SEED_RANGE
-    validation.check_int_at_least("train_tracks", count, 1)
-    if count > high - low:
-        raise validation.InputError(
-            f"train_tracks must be at most {high - low} (the training seed range), got {count}."
-        )
-    return tuple(track_from_seed(s, config) for s in range(low, low + count))

@@ -2,8 +2,8 @@
 
 ``docs/img/generated_tracks.png`` is made by::
 
-    .venv/bin/python -c "from alpmbd.tasks import track_gen, track_plots; \\
-        track_plots.plot_tracks([track_gen.track_from_seed(s) for s in range(12)], 'docs/img/generated_tracks.png')"
+    .venv/bin/python -c "from alpmbd.tasks.vehicle import plots, seed_sets; \\
+        plots.plot_tracks([seed_sets.track_from_seed(s) for s in range(12)], 'docs/img/generated_tracks.png')"
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from alpmbd import validation
-from alpmbd.tasks import track_gen, tracks
+from alpmbd.tasks.vehicle import generator, tracks
 
 
 def _obstacle_corners(o: tracks.Obstacle) -> np.ndarray:
@@ -28,7 +28,7 @@ def _obstacle_corners(o: tracks.Obstacle) -> np.ndarray:
 def plot_tracks(
     track_list: Sequence[tracks.Track],
     path: str | Path,
-    road_half_width: float = track_gen.TrackGenConfig.road_half_width,
+    road_half_width: float = generator.TrackGenConfig.road_half_width,
     columns: int = 4,
     dpi: int = 72,
 ) -> Path:
@@ -46,7 +46,7 @@ def plot_tracks(
     rows = math.ceil(len(track_list) / columns)
     fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.0 * rows), squeeze=False)
     for ax, track in zip(axes.flat, track_list, strict=False):
-        poses = track_gen.sample_poses(track, 0.25)
+        poses = generator.sample_poses(track, 0.25)
         x, y, th = poses[:, 1], poses[:, 2], poses[:, 3]
         nx, ny = -np.sin(th), np.cos(th)
         left = np.stack([x + road_half_width * nx, y + road_half_width * ny], axis=-1)
