@@ -11,6 +11,9 @@ given):
 * ``oracle_step``: one oracle step (probes included) at the start of the S track, with 1
   and 2 probes per grid point, against one LP-MBD step at ``T = 17`` (baseline), and the
   probe levels per step;
+* ``lookahead_segment``: the closed-loop look-ahead oracle's choice for one segment (its probes:
+  every grid point, 2 probes of 40 closed-loop steps) at the start of the S track, per segment and
+  per applied step, against the LP-MBD step at ``T = 17``;
 * ``fire_rate``: the guard's firing and fallback rates over the batched episodes of the
   first ``--tracks`` validation tracks (``alpmbd evaluate``'s records).
 
@@ -34,7 +37,7 @@ from common import median_ms  # noqa: E402
 from alpmbd import mpc, schedules  # noqa: E402
 from alpmbd.adaptive import AdaptiveController  # noqa: E402
 from alpmbd.experiments import batched_episodes as be  # noqa: E402
-from alpmbd.experiments import oracle  # noqa: E402
+from alpmbd.experiments import lookahead_oracle, oracle  # noqa: E402
 from alpmbd.policies import SHIPPED_POLICY  # noqa: E402
 from alpmbd.tasks import vehicle  # noqa: E402
 from alpmbd.tasks.vehicle import seed_sets, tracks  # noqa: E402
@@ -103,6 +106,19 @@ def main() -> None:
             "ratio_to_lp_T17": timing["median_ms"] / base["median_ms"],
         }
     out["oracle_step"] = row
+
+    grid = lookahead_oracle.LookaheadGrid(tolerance=0.0)  # the settings of evals/lookahead
+    choice = jax.jit(
+        lambda k: lookahead_oracle.lookahead_choice(task, config, grid, k, jnp.int32(0), state, plan)[0],
+        compiler_options=mpc.step_compiler_options(),
+    )
+    timing = median_ms(lambda: jax.block_until_ready(choice(keys[3])), max(3, args.repeats // 25))
+    out["lookahead_segment"] = timing | {
+        "probe_levels_per_applied_step": grid.probe_levels_per_step,
+        "segment_steps": grid.segment,
+        "ms_per_applied_step": timing["median_ms"] / grid.segment,
+        "ratio_per_applied_step_to_lp_T17": timing["median_ms"] / grid.segment / base["median_ms"],
+    }
 
     if args.tracks:
         result = be.evaluate_episodes(seed_sets.validation_tracks()[: args.tracks], scheduler)

@@ -1,7 +1,7 @@
 """The headroom of adaptivity by the closed-loop look-ahead oracle, on `val`, `dev`, `test`, `ood` (markdown).
 
 Run from the repository root after `evals/lookahead/run_val.sh`, `run_dev.sh` and `run_sealed.sh`:
-`python evals/lookahead/summarize.py`. The fixed schedules and the candidate come from the sweeps
+`python evals/lookahead/summarize.py [--compact]`. The fixed schedules and the candidate come from the sweeps
 of the same episodes (`sweeps/val`, `sweeps/dev-s-oval-candidates`); the section "The headroom,
 by a closed-loop oracle" of `docs/adaptive.md` is this output.
 """
@@ -79,7 +79,51 @@ def _table(name: str, fixed: list[dict], shown: list[dict], against: str) -> dic
     return check
 
 
+def _compact_row(name: str, fixed: list[dict], shown: list[dict], against: str) -> str:
+    check = sweep_target.target_check(fixed, shown)
+    best = next(p for p in fixed if p["name"] == check["best_fixed"]["name"])
+    oracle, cand = check["policies"][0], check["policies"][1]
+    d_o = risk.compare(shown[0]["episodes"], best["episodes"])["difference"]
+    d_c = risk.compare(shown[1]["episodes"], best["episodes"])["difference"]
+    room = check["headroom"]
+    saving = "none" if room["oracle_saving_T"] is None else f"{room['oracle_saving_T']:.2f}"
+    share = room["share"].get(shown[1]["name"])
+    own = "n/a" if cand["saving_T"] is None else f"{cand['saving_T']:.2f}"
+    part = "n/a" if share is None else f"{share:.2f}"
+    b = best["summary"]
+    return (
+        f"| `{name}` | {against} | {best['name']} ({b['mean_T']:.0f}, {b['reward']['mean']:.2f}) | "
+        f"{oracle['mean_T']:.2f}, {oracle['reward']['mean']:.2f} | {_ci(d_o)} | {saving} | "
+        f"{cand['mean_T']:.2f}, {cand['reward']['mean']:.2f} | {_ci(d_c)} | {own} | {part} |"
+    )
+
+
+def compact() -> None:
+    """One table: per set, against all fixed schedules and against the oracle's own family."""
+    print(
+        "| set | against | best fixed (T, reward) | oracle T, reward | oracle - best, paired | oracle's saving "
+        "| ALP+guard T, reward | ALP - best, paired | ALP's saving | ALP's share |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name, (sweep, candidate, _) in SETS.items():
+        folder = Path(LOOKAHEAD.format(name))
+        if not (folder / "summary.json").is_file():
+            continue
+        payload = json.loads(Path(sweep, "sweep.json").read_text())
+        fixed = [p for p in payload["points"] if p["kind"] == "grid"]
+        for p in fixed:
+            p["episodes"] = json.loads(Path(sweep, "points", f"{p['name']}.json").read_text())["episodes"]
+        shown = [_evaluation(str(folder), "look-ahead oracle"), _evaluation(candidate, "ALP+guard")]
+        print(_compact_row(name, fixed, shown, f"all {len(fixed)}"))
+        print(_compact_row(name, [p for p in fixed if _in_family(p)], shown, "LP 0.3/0.8"))
+
+
 def main() -> None:
+    import sys
+
+    if "--compact" in sys.argv:
+        compact()
+        return
     for name, (sweep, candidate, others) in SETS.items():
         folder = Path(LOOKAHEAD.format(name))
         if not (folder / "summary.json").is_file():
