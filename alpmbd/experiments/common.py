@@ -142,6 +142,35 @@ def new_run_dir(kind: str) -> Path:
     return Path("runs") / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
+def add_task_args(parser, task_help: str, option_help: str) -> None:
+    """``--task NAME``, ``--task-option KEY=VALUE`` (repeatable, ``args.task_options``) and ``--import
+    MODULE_OR_FILE`` (repeatable, ``args.imports``): a registered schedulable task and where outside ones live."""
+    from alpmbd.tasks import registry
+
+    parser.add_argument(
+        "--task",
+        default=None,
+        help=f"a registered schedulable task ({', '.join(registry.task_names())}, or one --import registers); "
+        f"{task_help}",
+    )
+    parser.add_argument(
+        "--task-option",
+        dest="task_options",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help=f"an option of a non-vehicle --task ({option_help})",
+    )
+    parser.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        default=None,
+        metavar="MODULE_OR_FILE",
+        help="import a module or .py file first, where outside tasks call register_task (repeatable)",
+    )
+
+
 def add_run_args(parser, kind: str) -> None:
     """The options every experiment subcommand has: ``--out DIR`` and ``--quiet``."""
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

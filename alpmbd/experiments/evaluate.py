@@ -292,27 +292,10 @@ def add_subcommand(subparsers) -> None:
         metavar="DIR,...",
         help="alpmbd evaluate folders on the same episodes: the risk of this controller against each",
     )
-    p.add_argument(
-        "--task",
-        default=None,
-        help=f"a registered schedulable task ({', '.join(registry.task_names())}, or one --import registers); "
+    common.add_task_args(
+        p,
         "a non-vehicle task runs --episodes starts of its own random_start [vehicle]",
-    )
-    p.add_argument(
-        "--task-option",
-        dest="task_options",
-        action="append",
-        default=None,
-        metavar="KEY=VALUE",
-        help="an option of a non-vehicle --task (repeatable; over a policy's recorded options)",
-    )
-    p.add_argument(
-        "--import",
-        dest="imports",
-        action="append",
-        default=None,
-        metavar="MODULE_OR_FILE",
-        help="import a module or .py file first, where outside tasks call register_task (repeatable)",
+        "repeatable; over a policy's recorded options",
     )
     p.add_argument("--episodes", type=int, default=32, help="a non-vehicle task's episodes >= 1 [32]")
     add_guard_args(p)

@@ -38,7 +38,7 @@ import jax.numpy as jnp
 
 from alpmbd import mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
-from alpmbd.experiments.oracle import ORACLE_SIGMAS, ORACLE_TS, cheapest_sufficient, mpc_method
+from alpmbd.experiments.oracle import ORACLE_SIGMAS, ORACLE_TS, cheapest_sufficient, check_grid, mpc_method
 from alpmbd.tasks.base import MPCTask
 
 Array = jax.Array
@@ -68,22 +68,13 @@ class LookaheadGrid:
     tolerance: float = 0.02
 
     def __post_init__(self) -> None:
-        if not self.Ts or not self.sigmas:
-            raise validation.InputError("the look-ahead oracle's grid needs at least one T and one sigma_max.")
-        for T in self.Ts:
-            validation.check_int_at_least("oracle T", T, 2)
-        if list(self.Ts) != sorted(set(self.Ts)):
-            raise validation.InputError(f"the oracle's Ts must increase, each once, got {self.Ts}.")
-        validation.check_positive("oracle sigma_max", self.sigmas)
-        validation.check_int_at_least("oracle probes", self.probes, 1)
+        check_grid(self.Ts, self.sigmas, self.probes, self.tolerance)
         validation.check_int_at_least("oracle segment (steps)", self.segment, 1)
         if not isinstance(self.window, int) or self.window < self.segment:
             raise validation.InputError(
                 f"the oracle's look-ahead window must be a whole number of steps >= its segment ({self.segment}), "
                 f"got {self.window!r}."
             )
-        if not 0.0 <= float(self.tolerance) < 1.0:
-            raise validation.InputError(f"the oracle's tolerance must lie in [0, 1), got {self.tolerance!r}.")
 
     @property
     def probe_levels_per_step(self) -> float:

@@ -68,21 +68,27 @@ class OracleGrid:
     tolerance: float = 0.1
 
     def __post_init__(self) -> None:
-        if not self.Ts or not self.sigmas:
-            raise validation.InputError("the oracle's grid needs at least one T and one sigma_max.")
-        for T in self.Ts:
-            validation.check_int_at_least("oracle T", T, 2)
-        if list(self.Ts) != sorted(set(self.Ts)):
-            raise validation.InputError(f"the oracle's Ts must increase, each once, got {self.Ts}.")
-        validation.check_positive("oracle sigma_max", self.sigmas)
-        validation.check_int_at_least("oracle probes", self.probes, 1)
-        if not 0.0 <= float(self.tolerance) < 1.0:
-            raise validation.InputError(f"the oracle's tolerance must lie in [0, 1), got {self.tolerance!r}.")
+        check_grid(self.Ts, self.sigmas, self.probes, self.tolerance)
 
     @property
     def probe_levels(self) -> int:
         """Noise levels of all probe solves of one step: ``probes * len(sigmas) * sum(T - 1)``."""
         return self.probes * len(self.sigmas) * sum(T - 1 for T in self.Ts)
+
+
+def check_grid(Ts: tuple[int, ...], sigmas: tuple[float, ...], probes: int, tolerance: float) -> None:
+    """Refuse, in one sentence, an oracle grid: no ``T`` or no ``sigma_max``, a ``T < 2``, ``Ts`` not increasing,
+    a ``sigma_max <= 0``, fewer than 1 probe, a tolerance outside ``[0, 1)``."""
+    if not Ts or not sigmas:
+        raise validation.InputError("the oracle's grid needs at least one T and one sigma_max.")
+    for T in Ts:
+        validation.check_int_at_least("oracle T", T, 2)
+    if list(Ts) != sorted(set(Ts)):
+        raise validation.InputError(f"the oracle's Ts must increase, each once, got {Ts}.")
+    validation.check_positive("oracle sigma_max", sigmas)
+    validation.check_int_at_least("oracle probes", probes, 1)
+    if not 0.0 <= float(tolerance) < 1.0:
+        raise validation.InputError(f"the oracle's tolerance must lie in [0, 1), got {tolerance!r}.")
 
 
 def cheapest_sufficient(cost: Array, outcome: Array, tolerance: float) -> Array:

@@ -310,27 +310,7 @@ def add_subcommand(subparsers) -> None:
         "writes the policy, checkpoints, curve.csv, config.json and provenance.json to the run folder "
         "(--resume continues one).",
     )
-    p.add_argument(
-        "--task",
-        default=None,
-        help=f"a registered schedulable task ({', '.join(registry.task_names())}, or one --import registers) [vehicle]",
-    )
-    p.add_argument(
-        "--task-option",
-        dest="task_options",
-        action="append",
-        default=None,
-        metavar="KEY=VALUE",
-        help="an option of a non-vehicle --task (repeatable; e.g. max_steps=30 for point-gate)",
-    )
-    p.add_argument(
-        "--import",
-        dest="imports",
-        action="append",
-        default=None,
-        metavar="MODULE_OR_FILE",
-        help="import a module or .py file first, where outside tasks call register_task (repeatable)",
-    )
+    common.add_task_args(p, "[vehicle]", "repeatable; e.g. max_steps=30 for point-gate")
     p.add_argument("--scheduler", default=None, choices=space_kinds(), help="the scheduler's action space [alp]")
     p.add_argument(
         "--track",
