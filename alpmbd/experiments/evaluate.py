@@ -137,8 +137,6 @@ def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> d
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    for target in args.imports or ():
-        registry.import_plugin(target)
     config = EvaluateConfig(
         policy=args.policy,
         method=args.method,

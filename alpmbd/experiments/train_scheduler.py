@@ -264,8 +264,6 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    for target in args.imports or ():
-        registry.import_plugin(target)
     if args.resume:
         _resume_conflicts(args, TrainConfig.from_dict(checkpoint.load_json(Path(args.resume) / "config.json")))
         payload = run(TrainConfig(), Path(args.resume), progress=not args.quiet, resume=True, extend_steps=args.steps)

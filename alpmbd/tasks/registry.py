@@ -228,15 +228,17 @@ RANDOM_TRACKS = "random"
 
 
 def vehicle_training_task(
-    track: str = "random",
-    train_tracks: int = 2048,
-    observation: str = "paper",
-    start_lateral: float = 0.3,
-    start_heading: float = 0.1,
-    start_span: float = 0.7,
-    start_speed_min: float = 0.2,
+    *,
+    track: str,
+    train_tracks: int,
+    observation: str,
+    start_lateral: float,
+    start_heading: float,
+    start_span: float,
+    start_speed_min: float,
 ):
-    """The vehicle on ``track`` (or a bank of generated tracks) starting from a :class:`StartDistribution`."""
+    """The vehicle on ``track`` (or a bank of generated tracks) starting from a :class:`StartDistribution`
+    (the fields of :class:`VehicleOptions`, whose defaults :func:`make_task` fills in)."""
     from alpmbd.tasks import vehicle
     from alpmbd.tasks.vehicle import seed_sets
 
