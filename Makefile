@@ -16,7 +16,7 @@ demo: $(VENV)/.installed
 	$(BIN)/alpmbd demo
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check alpmbd tests benchmarks examples
+	$(BIN)/ruff check alpmbd tests benchmarks examples studies
 
 test: lint
 	$(BIN)/pytest -n 2

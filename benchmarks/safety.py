@@ -107,7 +107,7 @@ def main() -> None:
         }
     out["oracle_step"] = row
 
-    grid = lookahead_oracle.LookaheadGrid(tolerance=0.0)  # the settings of evals/lookahead
+    grid = lookahead_oracle.LookaheadGrid(tolerance=0.0)  # the settings of results/evals/lookahead
     choice = jax.jit(
         lambda k: lookahead_oracle.lookahead_choice(task, config, grid, k, jnp.int32(0), state, plan)[0],
         compiler_options=mpc.step_compiler_options(),

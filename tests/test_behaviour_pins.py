@@ -7,11 +7,11 @@ the last digit). Old run folders and policies load as they are.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 
+from alpmbd import records
 from alpmbd.adaptive import checkpoint, policy_io
 from alpmbd.experiments import batched_episodes as be
 from alpmbd.experiments import train_scheduler as ts
@@ -22,8 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_a_committed_sweep_point_re_runs_to_its_recorded_episodes():
-    # sweeps/val (alpmbd sweep --tracks val): LP-MBD sigma_max 0.3 at T = 5, the first two validation tracks
-    recorded = json.loads((ROOT / "sweeps/val/points/lp-sigma0.3-T5.json").read_text())["episodes"][:2]
+    # results/sweeps/val (alpmbd sweep --tracks val): LP-MBD sigma_max 0.3 at T = 5, the first two validation tracks
+    recorded = records.read_book(ROOT / "results/sweeps/val/points.jsonl")["lp-sigma0.3-T5"]["episodes"][:2]
     scheduler = be.fixed_scheduler("lp", 5, {"sigma_max": 0.3}, num_samples=100, temperature=0.03)
     result = be.evaluate_episodes(seed_sets.validation_tracks()[:2], scheduler, progress=False)
     for now, then in zip(result["episodes"], recorded, strict=True):
@@ -41,18 +41,23 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         policy, params, meta = policy_io.load_policy(ROOT / "alpmbd/policies" / name, expect_task="vehicle")
         assert policy_io.policy_task(meta) == "vehicle" and policy.config.obs_dim in (5, 13)
     assert Path(SHIPPED_POLICY).name == "alp-tracks"
-    for run in sorted((ROOT / "training").glob("*/config.json")):
-        config = ts.TrainConfig.from_dict(checkpoint.load_json(run))
+    runs = sorted((ROOT / "results/training").glob("*/policy.json"))
+    assert len(runs) == 9
+    curves = records.read_book(ROOT / "results/training/runs.jsonl")
+    assert sorted(curves) == sorted(run.parent.name for run in runs)
+    for run in runs:
+        policy, params, meta = policy_io.load_policy(run.parent, expect_task="vehicle")
+        config = ts.TrainConfig.from_dict(meta["train_config"])
         assert config.task == "vehicle" and config.task_options == () and config.observation in ("paper", "preview")
-        policy_io.load_policy(run.parent, expect_task="vehicle")
+        assert curves[run.parent.name]["curve"][-1]["iteration"] == meta["iteration"]
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
-    # training/alp-preview-t0.03-init0.3-s2 made alpmbd/policies/alp-tracks (8 x 64 steps per iteration, N = 100,
-    # H = 50, 2,048 generated tracks); its config.json rebuilds the run, and ppo.train reproduces its curve
+    # the run that made alpmbd/policies/alp-tracks (8 x 64 steps per iteration, N = 100, H = 50, 2,048
+    # generated tracks): its config.json rebuilds the run, and ppo.train reproduces its curve
     from alpmbd.adaptive import ppo
 
-    run = ROOT / "training/alp-preview-t0.03-init0.3-s2"
+    run = ROOT / "alpmbd/policies/alp-tracks"
     config = ts.TrainConfig.from_dict(checkpoint.load_json(run / "config.json"))
     env, policy = config.build()
     rows = []

@@ -28,9 +28,10 @@ def test_the_parser_has_one_subcommand_per_experiment_in_order():
         "generalize",
         "evaluate",
         "sweep",
+        "book",
         "demo",
     ]
-    assert len(experiments.EXPERIMENTS) == 11
+    assert len(experiments.EXPERIMENTS) == 12
 
 
 def test_schedule_json_lists_levels_0_to_T_minus_1(capsys):

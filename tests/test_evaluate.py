@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import cli, mpc, schedules, validation
+from alpmbd import cli, io, mpc, records, schedules, validation
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.policy_io import save_policy
 from alpmbd.adaptive.spaces import ALPSpace
@@ -333,9 +333,8 @@ def test_sweep_resumes_finished_points_and_writes_the_front(track_files, policy_
     payload = sweep.run(config, out, progress=False)
     grid = sweep.grid_points(sweep.QUICK_GRID)
     assert len(calls) == len(grid) + 1 == 9 and payload["resumed_points"] == 0
-    assert sorted(p.name for p in (out / "points").iterdir()) == sorted(
-        [f"{p.name}.json" for p in grid] + ["alp0-alp-tiny.json"]
-    )
+    book = records.read_book(out / sweep.POINTS_BOOK)
+    assert list(book) == [p.name for p in grid] + ["alp0-alp-tiny"] and not (out / "points").exists()
     names = [p["name"] for p in payload["points"]]
     assert names[:4] == ["lp-sigma0.5-T3", "lp-sigma0.5-T5", "lp-sigma1.8-T3", "lp-sigma1.8-T5"]
     assert names[4:] == ["vp-T3", "vp-T5", "mppi-T3", "cem-T3", "alp0-alp-tiny"]
@@ -350,13 +349,21 @@ def test_sweep_resumes_finished_points_and_writes_the_front(track_files, policy_
     assert risk_table.count("| lp-sigma") == 4 and risk_table.count("| vp-T") == 2  # ALP against every fixed point
     assert json.loads((out / "sweep.json").read_text())["points"][0]["summary"]["episodes"] == 2
 
-    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()}
-    (out / "points" / "vp-T5.json").unlink()
+    records.write_book(out / sweep.POINTS_BOOK, {n: r for n, r in book.items() if n != "vp-T5"})
     calls.clear()
     again = sweep.run(config, out, progress=False)
     assert [s.T for s in calls] == [5] and again["resumed_points"] == len(grid)  # only the deleted point
-    assert all((out / "points" / n).stat().st_mtime_ns == t for n, t in mtimes.items() if n != "vp-T5.json")
+    resumed = records.read_book(out / sweep.POINTS_BOOK)
+    assert all(resumed[n] == r for n, r in book.items() if n != "vp-T5")
     assert again["points"] == payload["points"]
+
+    # a folder written before the book (one points/<name>.json per point) resumes too
+    legacy = tmp_path / "legacy"
+    for name, record in book.items():
+        io.write_json(legacy / "points" / f"{name}.json", record)
+    (legacy / "config.json").write_text((out / "config.json").read_text())
+    calls.clear()
+    assert sweep.run(config, legacy, progress=False)["resumed_points"] == len(grid) + 1 and calls == []
 
     with pytest.raises(validation.InputError, match=r"holds a sweep with seeds=1, this run has seeds=2"):
         sweep.run(sweep.SweepConfig(tracks=track_files, quick=True, seeds=2, **SIZES), out, progress=False)
@@ -413,7 +420,7 @@ def test_sweep_retime_remeasures_every_grid_point_and_rewrites_its_ms_per_step(t
     out = tmp_path / "sweep"
     config = sweep.SweepConfig(tracks=track_files, quick=True, **SIZES)
     sweep.run(config, out, progress=False)
-    before = json.loads((out / "points" / "lp-sigma0.5-T3.json").read_text())
+    before = records.read_book(out / sweep.POINTS_BOOK)["lp-sigma0.5-T3"]
     measured: list = []
 
     def fake_latency(task, scheduler, mpc_config, track, calls, seed):
@@ -423,7 +430,7 @@ def test_sweep_retime_remeasures_every_grid_point_and_rewrites_its_ms_per_step(t
     monkeypatch.setattr(evaluate, "fixed_latency", fake_latency)
     payload = sweep.run(dataclasses.replace(config, retime=True), out, progress=False)
     assert len(measured) == len(sweep.grid_points(sweep.QUICK_GRID)) and {m[2] for m in measured} == {8}
-    after = json.loads((out / "points" / "lp-sigma0.5-T3.json").read_text())
+    after = records.read_book(out / sweep.POINTS_BOOK)["lp-sigma0.5-T3"]
     assert before["summary"]["mean_ms_per_step"] != 103.0 and after["summary"]["mean_ms_per_step"] == 103.0
     assert {e["ms_per_step"] for e in after["episodes"]} == {103.0} and "retimed" in after
     assert after["summary"]["reward"] == before["summary"]["reward"]  # only the timing changes
@@ -442,7 +449,7 @@ def test_sweep_end_to_end_on_two_tracks_and_two_points(track_files, policy_dir, 
     config = sweep.SweepConfig(tracks=track_files, quick=True, policies=(str(tmp_path / "eval-alp"),), **SIZES)
     payload = sweep.run(config, tmp_path / "sweep", progress=False)
     assert [p["name"] for p in payload["points"]] == ["lp-sigma1-T3", "vp-T3", "alp0-eval-alp"]
-    lp = json.loads((tmp_path / "sweep" / "points" / "lp-sigma1-T3.json").read_text())
+    lp = records.read_book(tmp_path / "sweep" / sweep.POINTS_BOOK)["lp-sigma1-T3"]
     assert len(lp["episodes"]) == 2 and lp["summary"]["mean_T"] == 3.0
     assert set(lp["code_revision"]) == {"commit", "dirty"}
     # the same episodes as alpmbd evaluate gives for that schedule

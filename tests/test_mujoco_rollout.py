@@ -16,9 +16,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import InputError, provenance
+from alpmbd import InputError, io, provenance
 from alpmbd.experiments import table1
 from alpmbd.experiments.table1 import report
+from alpmbd.experiments.table1.cells import read_compact_book
 from alpmbd.tasks import brax_tasks, mujoco_rollout
 
 SOLVES = {
@@ -230,7 +231,10 @@ def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path
     first = table1.run(config, tmp_path / "a", progress=False, runner=runner, records=records)
     assert first["cells_run"] == 2
     full = json.loads(table1.cell_path(tmp_path / "a", "halfcheetah", "lp", 1).read_text())
-    compact = json.loads(table1.cell_path(records, "halfcheetah", "lp", 1).read_text())
+    book = read_compact_book(records)
+    assert list(book) == ["halfcheetah/lp-seed0", "halfcheetah/lp-seed1"]  # one book, no file per cell
+    assert not table1.cell_path(records, "halfcheetah", "lp", 1).exists()
+    compact = book["halfcheetah/lp-seed1"]
     assert "actions" not in compact and "history" not in compact
     assert compact == {k: v for k, v in full.items() if k not in ("actions", "history")}
     fresh = table1.run(config, tmp_path / "b", progress=False, runner=runner, records=records)
@@ -245,7 +249,7 @@ def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path
     report = table1.run(three, tmp_path / "d", progress=False, runner=runner, records=records, report_only=True)
     assert (report["cells_run"], report["cells_reused"], report["cells_missing"]) == (0, 2, [["halfcheetah", "lp", 2]])
     assert report["rows"]["halfcheetah"]["methods"]["lp"]["per_seed"] == per_seed
-    recorded = [json.loads(table1.cell_path(records, "halfcheetah", "lp", s).read_text()) for s in (0, 1)]
+    recorded = [book[f"halfcheetah/lp-seed{s}"] for s in (0, 1)]
     # seed 1 reused seed 0's compiled solve (same runner): its compile_s is recorded, but only a cell that
     # paid for the compile counts it (seed 0 here, or neither if an earlier test compiled it)
     assert not recorded[1]["compiled_in_this_cell"] and recorded[1]["compile_s"] > 0
@@ -253,6 +257,13 @@ def test_a_sweep_resumes_on_a_fresh_folder_from_compact_records(runner, tmp_path
     assert report["cells_wall_s"] == pytest.approx(recorded[0]["solve_s"] + recorded[1]["solve_s"] + paid)
     md = (tmp_path / "d" / "table1.md").read_text()
     assert "(2/3 seeds)" in md and "1 cells missing" in md and report["machine"]["logical_cores"] == os.cpu_count()
-    assert not (tmp_path / "d" / "cells").exists() and not table1.cell_path(records, "halfcheetah", "lp", 2).exists()
+    assert not (tmp_path / "d" / "cells").exists() and list(read_compact_book(records)) == list(book)
     other = _config("halfcheetah", "lp", (16, 4, 5), render=False)  # another budget: the record is not its cell
     assert table1.run(other, tmp_path / "c", progress=False, runner=runner, records=records)["cells_run"] == 1
+    # a records folder written before the book (one file per cell, the layout of --out) is read too
+    legacy = tmp_path / "legacy"
+    for name, record in book.items():
+        io.write_json(legacy / "cells" / f"{name}.json", record)
+    again = table1.run(config, tmp_path / "e", progress=False, runner=runner, records=legacy, report_only=True)
+    assert (again["cells_reused"], again["cells_missing"]) == (2, [])
+    assert again["rows"]["halfcheetah"]["methods"]["lp"]["per_seed"] == per_seed

@@ -8,6 +8,8 @@ import textwrap
 import tomllib
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 EXTRAS = ("flax", "optax", "brax", "mujoco", "matplotlib", "tqdm")
 
@@ -75,6 +77,27 @@ def test_package_files():
     assert "Adaptive Linear Path Model-Based Diffusion" in (ROOT / "CITATION.cff").read_text()
 
 
+RESULT_TREES = ("results/",)
+"""Where committed results live: one tree (summaries, figures, the books that let runs resume)."""
+
+
+def _tracked_files() -> list[str]:
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout (an installed package has no tracked files to count)")
+    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    return listed.split()
+
+
+def test_results_are_at_most_a_third_of_the_tracked_files_and_live_in_one_tree():
+    files = _tracked_files()
+    results = [f for f in files if f.startswith(RESULT_TREES)]
+    assert len(results) * 3 <= len(files), f"{len(results)} of {len(files)} tracked files are results"
+    strays = [f for f in files if f.split("/", 1)[0] in ("evals", "sweeps", "training")]
+    assert strays == [], "results live under results/"
+    per_record = [f for f in results if "/points/" in f or "/records/cells/" in f]
+    assert per_record == [], "a run commits one book of records, not a file per record"
+
+
 def test_nothing_refers_to_a_path_outside_the_repository():
     outside = ("../" + "shared", "shared/" + "paper", "DESIGN" + ".md", "DESIGN" + " section")
     offenders = []
@@ -90,7 +113,7 @@ def test_nothing_refers_to_a_path_outside_the_repository():
 
 
 LAYERS = {
-    "validation": 0, "io": 0, "fastmath": 0, "plotting": 0, "provenance": 0,
+    "validation": 0, "io": 0, "records": 0, "fastmath": 0, "plotting": 0, "provenance": 0,
     "schedules": 1, "weighting": 1, "noise": 1,
     "sampler": 2,
     "methods": 3, "devices": 3,

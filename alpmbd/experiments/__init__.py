@@ -27,6 +27,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "generalization",
     "evaluate",
     "sweep",
+    "book",
     "demo",
 )
 """Module names under :mod:`alpmbd.experiments`, in the order ``alpmbd --help`` lists them."""

@@ -26,7 +26,7 @@ GUARD_THRESHOLD = -1.5
 """The guard's planning-reward threshold by default: the vehicle's planning reward is the mean
 reward per planned step (about -0.5 on a clear road), and one predicted collision step costs
 ``w_col / H = 2`` more, so -1.5 fires when the plan predicts a collision. Chosen on ``val``
-(``evals/val/guard/``, ``docs/adaptive.md``)."""
+(``results/evals/val/guard/``, ``docs/adaptive.md``)."""
 
 GUARD_T = 25
 """``T`` of the guard's LP-MBD fallback solve by default (where the fixed schedules stop improving on ``val``)."""
@@ -34,7 +34,7 @@ GUARD_T = 25
 GUARD_SIGMA_MAX = 0.8
 """``sigma_max`` of the guard's LP-MBD fallback solve by default: wider than the best fixed
 ``sigma_max`` (0.3 on ``val``), so that a fallback can find a way the narrow plan missed.
-Chosen on ``val`` (``evals/val/guard/``)."""
+Chosen on ``val`` (``results/evals/val/guard/``)."""
 
 MIN_LATENCY_CALLS = 20
 """Fewest timed controller calls per ``T`` (after the compile)."""

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from alpmbd import io, validation
+from alpmbd import records, validation
 from alpmbd.experiments import common, risk, track_sets
 from alpmbd.experiments.batched_episodes import (
     Scheduler,
@@ -90,7 +90,7 @@ def describe_point(payload: dict) -> str:
         how = "" if s.get("outcome") is None else f", {s['outcome']} every {s['segment']} steps"
         return f"{payload['method']} (T in {s['Ts']}, sigma_max in {s['sigmas']}, tolerance {s['tolerance']:g}{how})"
     seed = "" if s.get("seed") is None else f", seed {s['seed']}"
-    return f"{payload['method']} ({Path(s['path']).name}{seed})"
+    return f"{payload['method']} ({records.run_name(s['path'])}{seed})"
 
 
 def _num(x: float | None, fmt: str) -> str:
@@ -123,7 +123,7 @@ def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict
     """The ``summary.json`` payload of an ``alpmbd evaluate`` folder, with its ``episodes`` added.
 
     Args:
-      path: the folder.
+      path: the folder, or a packed one in a book (``BOOK.jsonl#NAME``, :mod:`alpmbd.records`).
       ours: the settings it must share (:data:`EPISODE_SETTINGS` of a config as a dict).
       who: how errors name the run asking, e.g. ``"the sweep"``.
 
@@ -131,9 +131,9 @@ def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict
       InputError: unreadable files, other episode settings, or another number of episodes
         than ``ours`` implies.
     """
-    path = Path(path)
     try:
-        summary, their = io.read_json(path / "summary.json"), io.read_json(path / "config.json")
+        run = records.read_run(path, ("summary", "config"))
+        summary, their = run["summary"], run["config"]
     except (OSError, ValueError):
         raise validation.InputError(f"{path} holds an unreadable summary.json or config.json.") from None
     for key in EPISODE_SETTINGS:
@@ -149,7 +149,7 @@ def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict
             f"{expected}; evaluate it on {who}'s episodes."
         )
     try:
-        summary["episodes"] = io.read_json(path / "episodes.json")["episodes"]
+        summary["episodes"] = records.read_run(path, ("episodes",))["episodes"]["episodes"]
     except (OSError, ValueError, KeyError, TypeError):
         raise validation.InputError(f"{path} holds no readable episodes.json (alpmbd evaluate writes one).") from None
     return summary

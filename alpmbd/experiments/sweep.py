@@ -8,9 +8,12 @@ seeds and keys): LP-MBD at every ``sigma_max`` of :data:`LP_SIGMAS` and ``T`` of
 points: ``alpmbd evaluate`` output folders (read, they must be on the same episodes) or
 policy folders (evaluated here).
 
-Each point's result goes to ``points/<name>.json`` as soon as it is done; running again
-with the same ``--out`` skips the points already there (resume), and a different setting
-than the folder's ``config.json`` is an error (``--policies`` may change between runs).
+Each point's result goes to the book ``points.jsonl`` (:mod:`alpmbd.records`, one record
+per point) as soon as it is done; running again with the same ``--out`` skips the points
+already there (resume; a folder written before the book, with ``points/<name>.json``,
+resumes too), and a different setting than the folder's ``config.json`` is an error
+(``--policies`` may change between runs). A ``--policies`` entry may be a packed evaluate
+folder, ``BOOK.jsonl#NAME``.
 Writes ``sweep.json`` (every point's summary), ``pareto.png`` (mean episode reward with
 its 95% interval against mean ``T`` per step and against the measured ms per step; hollow
 markers: no collision, else filled by the collision rate) and ``pareto.md`` (every point
@@ -27,7 +30,7 @@ from pathlib import Path
 
 import jax
 
-from alpmbd import io, mpc, provenance, validation
+from alpmbd import io, mpc, provenance, records, validation
 from alpmbd.experiments import common, evaluate, pareto_plot, sweep_target, track_sets
 from alpmbd.experiments.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
 from alpmbd.tasks import vehicle
@@ -170,15 +173,17 @@ def _check_resume(config: SweepConfig, out: Path) -> None:
 
 def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
     """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now)."""
-    path = Path(folder)
-    if (path / "summary.json").is_file() and (path / "config.json").is_file():
-        summary = evaluate.read_evaluation(path, dataclasses.asdict(config), "the sweep")
+    if records.has_run(folder, ("summary", "config")):
+        summary = evaluate.read_evaluation(folder, dataclasses.asdict(config), "the sweep")
+        book, record = records.split_ref(folder)
+        shown = provenance.portable_path(book) + (f"{records.REF_SEPARATOR}{record}" if record else "")
         return {
             "kind": "evaluated",
-            "path": provenance.portable_path(path),
+            "path": shown,
             "payload": summary,
-            "name": f"alp{index}-{path.name}",
+            "name": f"alp{index}-{records.run_name(folder)}",
         }
+    path = Path(folder)
     if (path / "policy.json").is_file():
         scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
         return {
@@ -188,21 +193,41 @@ def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
             "name": f"alp{index}-{path.name}",
         }
     raise validation.InputError(
-        f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json) nor a policy folder "
-        "(policy.json)."
+        f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json), a packed one "
+        "(BOOK.jsonl#NAME) nor a policy folder (policy.json)."
     )
 
 
 # -- the sweep ------------------------------------------------------------------------------------------
-def _read_point(path: Path, name: str) -> dict | None:
-    """A finished point's payload, or None when the file is missing or not one (then it is redone)."""
+POINTS_BOOK = "points.jsonl"
+"""The book (:mod:`alpmbd.records`) of a sweep's finished points, one record per point, under ``--out``."""
+
+
+def _point_of(payload: object, name: str) -> dict | None:
+    return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
+
+
+def _read_point(out: Path, name: str) -> dict | None:
+    """A finished point's payload, or None when it is missing or not one (then it is redone).
+
+    Read from the folder's book, else from the per-point file ``points/<name>.json`` of
+    folders written before the book.
+    """
+    found = _point_of(records.read_book(out / POINTS_BOOK).get(name), name)
+    if found is not None:
+        return found
+    path = out / "points" / f"{name}.json"
     if not path.is_file():
         return None
     try:
-        payload = io.read_json(path)
+        return _point_of(io.read_json(path), name)
     except (OSError, ValueError):
         return None
-    return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
+
+
+def _write_point(out: Path, payload: dict) -> None:
+    """Put a finished point into the folder's book (atomically, at once)."""
+    records.put_record(out / POINTS_BOOK, payload["name"], payload)
 
 
 def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, groups, revision: dict) -> dict:
@@ -247,8 +272,7 @@ def _retime(config: SweepConfig, out: Path, points, schedulers, track_list, prog
     for point, scheduler in tqdm(
         list(zip(points, schedulers, strict=True)), desc="retime", disable=not progress, unit="point"
     ):
-        path = out / "points" / f"{point.name}.json"
-        payload = _read_point(path, point.name)
+        payload = _read_point(out, point.name)
         if payload is None:
             continue
         mpc_config = mpc.MPCConfig(horizon=config.horizon, sampler=scheduler.method.config)
@@ -261,11 +285,11 @@ def _retime(config: SweepConfig, out: Path, points, schedulers, track_list, prog
         for group in payload.get("groups", {}).values():
             group["mean_ms_per_step"] = ms
         payload["retimed"] = time.strftime("%Y-%m-%dT%H:%M:%S")
-        io.write_json(path, payload)
+        _write_point(out, payload)
 
 
 def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
-    """Evaluate every grid point not already in ``out/points`` and the ALP points; write the sweep's files.
+    """Evaluate every grid point not already in ``out``'s book of points and the ALP points; write the sweep's files.
 
     Everything (tracks, policy folders, a resumed folder's settings) is checked before
     anything is written. Returns the ``sweep.json`` payload.
@@ -291,12 +315,11 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     skipped = 0
     with tqdm(total=len(todo), desc="sweep", disable=not progress, unit="point") as bar:
         for name, scheduler in todo:
-            path = out / "points" / f"{name}.json"
-            payload = _read_point(path, name)
+            payload = _read_point(out, name)
             if payload is None:
                 bar.set_postfix_str(name)
                 payload = _evaluate_point(config, name, scheduler, track_list, groups, revision)
-                io.write_json(path, payload)
+                _write_point(out, payload)
             else:
                 skipped += 1
             done[name] = payload

@@ -7,7 +7,10 @@ method parameters) equals the sweep's; anything else (missing, corrupt, stale) i
 A sweep also re-runs a cell whose ``result_format`` is not :data:`RESULT_FORMAT` (or that
 has none): it was solved by code that may give other results (see :func:`scan_cells`).
 
-Layout: ``out/cells/<task>/<method>-seed<k>.json``.
+Layout: ``out/cells/<task>/<method>-seed<k>.json``. Compact records (to commit, see
+:func:`compact_record`) go into one book (:mod:`alpmbd.records`), ``records/cells.jsonl``,
+one record per cell named ``<task>/<method>-seed<k>``; a records folder written before the
+book (the per-cell layout of ``out``) is read too.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from alpmbd import io
+from alpmbd import records as books
 from alpmbd.experiments.table1.config import Table1Config
 
 RESULT_FORMAT = 1
@@ -61,9 +65,7 @@ def read_cell(path: Path, key: dict, required: tuple[str, ...] = REQUIRED_FIELDS
         cell = io.read_json(path)
     except (OSError, ValueError):
         return None
-    if not isinstance(cell, dict) or cell.get("key") != key:
-        return None
-    return cell if all(k in cell for k in required) else None
+    return _usable(cell, key, required)
 
 
 COMPACT_DROPPED = ("actions", "history")
@@ -75,11 +77,46 @@ def compact_record(record: dict) -> dict:
     return {k: v for k, v in record.items() if k not in COMPACT_DROPPED}
 
 
-def read_compact(records: Path, key: dict) -> dict | None:
-    """The compact record of ``key`` under ``records`` (same layout as ``out``) if complete and current, else None."""
+COMPACT_BOOK = "cells.jsonl"
+"""The book of compact cell records under a records folder."""
+
+
+def cell_name(task: str, method: str, seed: int) -> str:
+    """A cell's record name in the book of compact records: ``<task>/<method>-seed<k>``."""
+    return f"{task}/{method}-seed{seed}"
+
+
+def read_compact_book(records: Path) -> dict:
+    """``{cell name: compact record}`` of the book under ``records`` (``{}`` without one)."""
+    return books.read_book(Path(records) / COMPACT_BOOK)
+
+
+def _usable(cell: object, key: dict, required: tuple[str, ...]) -> dict | None:
+    if not isinstance(cell, dict) or cell.get("key") != key:
+        return None
+    return cell if all(k in cell for k in required) else None
+
+
+def read_compact(records: Path, key: dict, book: dict | None = None) -> dict | None:
+    """The compact record of ``key`` under ``records`` if complete and current, else None.
+
+    Looked up in the book (``book``: :func:`read_compact_book` of ``records``, read here
+    when not given), else in a per-cell file of a records folder written before the book.
+    """
     required = tuple(k for k in REQUIRED_FIELDS if k not in COMPACT_DROPPED)
-    cell = read_cell(cell_path(records, key["task"], key["method"], key["seed"]), key, required)
+    book = read_compact_book(records) if book is None else book
+    cell = _usable(book.get(cell_name(key["task"], key["method"], key["seed"])), key, required)
+    if cell is None:
+        cell = read_cell(cell_path(records, key["task"], key["method"], key["seed"]), key, required)
     return cell if cell is not None and is_current(cell) else None
+
+
+def write_compact(records: Path, record: dict) -> None:
+    """Put a finished cell's compact record (:func:`compact_record`) into the book under ``records``."""
+    key = record["key"]
+    books.put_record(
+        Path(records) / COMPACT_BOOK, cell_name(key["task"], key["method"], key["seed"]), compact_record(record)
+    )
 
 
 def write_cell(out: Path, record: dict) -> Path:
@@ -115,13 +152,14 @@ def scan_cells(
       (:data:`RESULT_FORMAT`), which are in ``todo`` too.
     """
     done, todo, unreadable, stale = {}, [], [], []
+    book = read_compact_book(records) if records is not None else {}
     for task_name in config.tasks:
         for method in config.methods:
             for seed in config.seed_range:
                 path = cell_path(out, task_name, method, seed)
                 key = cell_key(config, tasks[task_name], method, seed)
                 record = read_cell(path, key)
-                if record is None and records is not None and (compact := read_compact(records, key)) is not None:
+                if record is None and records is not None and (compact := read_compact(records, key, book)) is not None:
                     done[(task_name, method, seed)] = compact
                     continue
                 if record is None:

@@ -46,7 +46,8 @@ def run(
       out: output folder (created); see :mod:`alpmbd.experiments.table1` for its layout.
       progress: show a progress bar (one step per cell).
       runner: compiled solvers to reuse (default: a new :class:`Runner` on ``config.devices``).
-      records: a folder of compact cell records (same layout as ``out/cells``' parent): each
+      records: a folder holding the book of compact cell records (``cells.jsonl``; a folder in
+        the older per-cell layout of ``out`` is read too): each
         finished cell's compact record (key, scores, timings; no actions or history) is
         written there too, and a cell found there is not run again, so a sweep resumes on a
         fresh machine from committed records (:func:`~alpmbd.experiments.table1.cells.scan_cells`).
@@ -95,7 +96,7 @@ def run(
             rec = runner.run_cell(config, task_name, m, s)
             cells_lib.write_cell(out, rec)
             if records is not None:
-                cells_lib.write_cell(records, cells_lib.compact_record(rec))
+                cells_lib.write_compact(records, rec)
             cells[(task_name, m, s)] = rec
             score = "non-finite" if rec["score"] is None else f"{rec['score']:.3f}"
             bar.set_postfix_str(f"score {score}, {rec['solve_s']:.1f} s")

@@ -81,7 +81,7 @@ TEMPERATURE = 0.03
 
 Chosen on the 20 validation tracks (never the test set): LP-MBD (``sigma_max`` 0.3, ``T`` 17)
 and VP-MBD (``T`` 17) at lambda in {0.01, 0.03, 0.1, 0.3, 1} scored best at 0.03
-(``evals/val20``, ``docs/adaptive.md``). Earlier results (Table II before this choice, the
+(``results/evals/val20``, ``docs/adaptive.md``). Earlier results (Table II before this choice, the
 first held-out sweep) used the sampler's generic default 0.1 and say so in their configs."""
 
 
