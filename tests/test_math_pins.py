@@ -27,7 +27,7 @@ from alpmbd.adaptive import ppo
 from alpmbd.adaptive.distributions import ScheduleAction
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import ALPSpace, AVPSpace
-from alpmbd.experiments import numerics_2d
+from alpmbd.experiments import numerics_2d_config
 
 RTOL = 1e-5
 
@@ -109,10 +109,10 @@ def test_vp_T2_by_hand():
 
 def test_numerics_2d_paper_parameters_give_the_closed_form_schedules():
     """The paper's Fig. 2-D learned parameters (written out here) become these exact schedules."""
-    T, lp = numerics_2d._paper_schedule("alp")
+    T, lp = numerics_2d_config.paper_schedule("alp")
     assert T == 3 and float(lp.sigma_max) == 2.11
     np.testing.assert_allclose(lp.stds(3), [0.0, 2.11 / 4.11, 2.11], rtol=1e-12)
-    T, vp = numerics_2d._paper_schedule("avp")
+    T, vp = numerics_2d_config.paper_schedule("avp")
     assert T == 3 and (float(vp.beta0), float(vp.beta1)) == (2.8e-5, 0.361)
     abar = vp_alphabar(2.8e-5, 0.361, 3)
     np.testing.assert_allclose(vp.stds(3), np.sqrt((1 - abar) / abar), rtol=1e-12)
