@@ -3,10 +3,14 @@
 Each test re-runs a small part of a committed result with today's code and compares it with the
 record (its episodes' rewards to float32 rounding: a batch of another size rounds differently in
 the last digit). Old run folders and policies load as they are.
+
+The committed results each test reads are the constants below (one place to change when a
+result folder moves).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -20,10 +24,21 @@ from alpmbd.tasks.vehicle import seed_sets
 
 ROOT = Path(__file__).resolve().parents[1]
 
+SWEEP_POINT = ROOT / "sweeps/val/points/lp-sigma0.3-T5.json"
+"""A point of ``alpmbd sweep --tracks val``: LP-MBD, ``sigma_max = 0.3``, ``T = 5``, per episode."""
+TRAINING_RUNS = ROOT / "training"
+"""The development rounds' training runs (each ``<run>/config.json``, ``policy.*``, ``curve.csv``)."""
+SHIPPED_RUN = TRAINING_RUNS / "alp-preview-t0.03-init0.3-s2"
+"""The training run that made the shipped policy ``alpmbd/policies/alp-tracks``."""
+TABLE1_QUICK_MUJOCO = ROOT / "results/table1-quick-mujoco"
+"""``alpmbd table1 --scale quick --backend mujoco``: ``config.json`` and ``table1.json`` (per-seed scores per row)."""
+TABLE2_S20 = ROOT / "results/table2-s20"
+"""``alpmbd table2`` on track ``s`` with 20 seeds: ``config.json`` and ``table2.json`` (per-seed episodes per row)."""
+
 
 def test_a_committed_sweep_point_re_runs_to_its_recorded_episodes():
     # sweeps/val (alpmbd sweep --tracks val): LP-MBD sigma_max 0.3 at T = 5, the first two validation tracks
-    recorded = json.loads((ROOT / "sweeps/val/points/lp-sigma0.3-T5.json").read_text())["episodes"][:2]
+    recorded = json.loads(SWEEP_POINT.read_text())["episodes"][:2]
     scheduler = be.fixed_scheduler("lp", 5, {"sigma_max": 0.3}, num_samples=100, temperature=0.03)
     result = be.evaluate_episodes(seed_sets.validation_tracks()[:2], scheduler, progress=False)
     for now, then in zip(result["episodes"], recorded, strict=True):
@@ -41,7 +56,7 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         policy, params, meta = policy_io.load_policy(ROOT / "alpmbd/policies" / name, expect_task="vehicle")
         assert policy_io.policy_task(meta) == "vehicle" and policy.config.obs_dim in (5, 13)
     assert Path(SHIPPED_POLICY).name == "alp-tracks"
-    for run in sorted((ROOT / "training").glob("*/config.json")):
+    for run in sorted(TRAINING_RUNS.glob("*/config.json")):
         config = ts.TrainConfig.from_dict(checkpoint.load_json(run))
         assert config.task == "vehicle" and config.task_options == () and config.observation in ("paper", "preview")
         policy_io.load_policy(run.parent, expect_task="vehicle")
@@ -52,7 +67,7 @@ def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
     # H = 50, 2,048 generated tracks); its config.json rebuilds the run, and ppo.train reproduces its curve
     from alpmbd.adaptive import ppo
 
-    run = ROOT / "training/alp-preview-t0.03-init0.3-s2"
+    run = SHIPPED_RUN
     config = ts.TrainConfig.from_dict(checkpoint.load_json(run / "config.json"))
     env, policy = config.build()
     rows = []
@@ -68,3 +83,49 @@ def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
         assert (now["collisions"], now["episodes"]) == (then["collisions"], then["episodes"])
         for key in ("reward", "task_reward", "T", "sigma_max", "policy_loss", "value_loss", "entropy"):
             assert now[key] == pytest.approx(then[key], rel=1e-4), key
+
+
+def test_a_committed_table1_row_re_runs_to_its_recorded_scores(tmp_path):
+    # the Reacher row of the quick MuJoCo sweep (N = 192, T = 12, H = 50; MuJoCo's C engine): every method's
+    # 5 seeds, re-run by the sweep itself from the recorded configuration (10 to 15 s on a 2-core CPU); bit-identical
+    # on a 2-core Intel Xeon (recorded on an AMD EPYC; jax 0.10.2); rel 1e-6 leaves room for float32 rounding
+    pytest.importorskip("mujoco")
+    from alpmbd.experiments import table1
+
+    fields = checkpoint.load_json(TABLE1_QUICK_MUJOCO / "config.json")["config"]
+    config = table1.Table1Config(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+    assert (config.backend, config.budget) == ("mujoco", table1.QUICK) and not config.render
+    config = dataclasses.replace(config, tasks=("reacher",))
+    then = checkpoint.load_json(TABLE1_QUICK_MUJOCO / "table1.json")["rows"]["reacher"]
+    now = table1.run(config, tmp_path / "table1", progress=False)["rows"]["reacher"]
+    assert list(now["methods"]) == list(then["methods"]) == list(config.methods)
+    for method, row in then["methods"].items():
+        assert now["methods"][method]["per_seed"] == pytest.approx(row["per_seed"], rel=1e-6), method
+        for stat in ("score", "best_sample_reward"):
+            assert now["methods"][method][stat]["mean"] == pytest.approx(row[stat]["mean"], rel=1e-6), (method, stat)
+            assert now["methods"][method][stat]["std"] == pytest.approx(row[stat]["std"], rel=1e-5), (method, stat)
+    assert now["best"] == then["best"]
+    assert now["zero_action"]["mean"] == pytest.approx(then["zero_action"]["mean"], rel=1e-6)
+    assert [(p["a"], p["b"], p["wins"]) for p in now["paired"]] == [(p["a"], p["b"], p["wins"]) for p in then["paired"]]
+
+
+def test_a_committed_table2_re_runs_to_its_recorded_episodes(tmp_path):
+    # results/table2-s20 (alpmbd table2, track s, 20 seeds): episode i of every row drives key(seed + i) alone on
+    # the per-step path, so the first two seeds of each row (VP-MBD, LP-MBD, ALP-MBD with the shipped policy)
+    # reproduce the record's first two episodes (about 15 s on a 2-core CPU, most of it compiling; bit-identical here)
+    from alpmbd.experiments import table2
+
+    fields = checkpoint.load_json(TABLE2_S20 / "config.json")
+    fields.pop("provenance")
+    fields["policy"] = str(ROOT / fields["policy"])  # recorded relative to the checkout
+    config = dataclasses.replace(table2.Table2Config(**fields), seeds=2)
+    then = checkpoint.load_json(TABLE2_S20 / "table2.json")["rows"]
+    now = table2.run(config, tmp_path / "table2", progress=False)["rows"]
+    assert [r["method"] for r in now] == [r["method"] for r in then] == ["VP-MBD", "LP-MBD", "ALP-MBD"]
+    for row_now, row_then in zip(now, then, strict=True):
+        assert len(row_now["per_seed"]) == 2
+        for a, b in zip(row_now["per_seed"], row_then["per_seed"][:2], strict=True):
+            exact = ("collisions", "reached_goal", "steps_to_goal", "steps", "nonfinite")
+            assert {k: a[k] for k in exact} == {k: b[k] for k in exact}, row_now["method"]
+            assert a["episode_reward"] == pytest.approx(b["episode_reward"], rel=1e-6), row_now["method"]
+            assert a["mean_lateral_error"] == pytest.approx(b["mean_lateral_error"], rel=1e-6), row_now["method"]
