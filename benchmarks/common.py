@@ -36,3 +36,27 @@ def linear_fit(xs: list[float], ys: list[float]) -> dict:
     ss_res = sum((y - intercept - slope * x) ** 2 for x, y in zip(xs, ys, strict=True))
     ss_tot = sum((y - my) ** 2 for y in ys)
     return {"intercept_ms": intercept, "slope_ms_per_T": slope, "r2": 1 - ss_res / ss_tot if ss_tot else 1.0}
+
+
+def time_iterations(runs: dict, iterations: int) -> tuple[dict[str, float], dict]:
+    """Median seconds per call of each ``name: (step, state)`` in ``runs``, alternating between them,
+    and each name's last state.
+
+    Each ``step(state) -> (state, metrics)`` is called once untimed (the compile), then
+    ``iterations`` times per name, in turn, so drift hits every name alike.
+    """
+    import jax
+    import numpy as np
+
+    states, times = {}, {name: [] for name in runs}
+    for name, (step, state) in runs.items():
+        state, metrics = step(state)
+        jax.block_until_ready(metrics)
+        states[name] = state
+    for _ in range(iterations):
+        for name, (step, _) in runs.items():
+            start = time.perf_counter()
+            states[name], metrics = step(states[name])
+            jax.block_until_ready(metrics)
+            times[name].append(time.perf_counter() - start)
+    return {name: float(np.median(t)) for name, t in times.items()}, states

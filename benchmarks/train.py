@@ -28,14 +28,12 @@ import dataclasses
 import json
 import os
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-from common import median_ms  # noqa: E402
+from common import median_ms, time_iterations  # noqa: E402
 
 from alpmbd import mpc  # noqa: E402
 from alpmbd.adaptive import ppo  # noqa: E402
@@ -65,21 +63,11 @@ def main() -> None:
     runs = {}
     for name, cfg in settings.items():
         env_i, policy_i = cfg.build()
-        iteration = jax.jit(ppo.make_iteration(env_i, policy_i, cfg.ppo))
-        state_i = ppo.init_state(env_i, policy_i, cfg.ppo)
-        state_i, m = iteration(state_i)  # compile
-        jax.block_until_ready(m)
-        runs[name] = {"iteration": iteration, "state": state_i, "times": []}
-    for _ in range(args.iterations):
-        for run in runs.values():
-            t0 = time.perf_counter()
-            run["state"], m = run["iteration"](run["state"])
-            jax.block_until_ready(m)
-            run["times"].append(time.perf_counter() - t0)
+        runs[name] = (jax.jit(ppo.make_iteration(env_i, policy_i, cfg.ppo)), ppo.init_state(env_i, policy_i, cfg.ppo))
+    median_s, states = time_iterations(runs, args.iterations)
     steps = config.ppo.steps_per_iteration
-    median_s = {name: float(np.median(run["times"])) for name, run in runs.items()}
     env, policy = config.build()
-    state = runs["random"]["state"]
+    state = states["random"]
 
     task = env.task
     mpc_config = env.mpc_config

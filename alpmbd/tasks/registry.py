@@ -10,7 +10,8 @@ The factory takes the options instance's fields as keyword arguments and returns
 :class:`~alpmbd.tasks.base.SchedulableTask`. Outside code registers its tasks at import;
 ``alpmbd train --import MODULE_OR_FILE`` imports it first (and a resumed run again).
 Built in: ``vehicle`` (its options are ``alpmbd train``'s vehicle flags,
-:class:`VehicleOptions`) and ``point-gate`` (:class:`~alpmbd.tasks.point_gate.PointGateTask`).
+:class:`VehicleOptions`), ``point-gate`` (:class:`~alpmbd.tasks.point_gate.PointGateTask`) and
+``traffic`` (:class:`~alpmbd.tasks.traffic.sets.TrafficOptions`).
 """
 
 from __future__ import annotations
@@ -263,4 +264,9 @@ def _builtins() -> None:
     )
     _TASKS["point-gate"] = TaskEntry(
         "point-gate", PointGateTask, PointGateTask, "a point mass passing a moving gate in a wall"
+    )
+    from alpmbd.tasks.traffic.sets import TrafficOptions, traffic_training_task
+
+    _TASKS["traffic"] = TaskEntry(
+        "traffic", traffic_training_task, TrafficOptions, "the vehicle among moving traffic on a multi-lane road"
     )
