@@ -210,3 +210,21 @@ def test_train_and_evaluate_run_it_from_the_command_line(tmp_path, capsys):
     assert cli.main([*argv, "--task-option", "count=4", "--episodes", "2", "--quiet", "--out", out]) == 0
     summary = json.loads((tmp_path / "eval" / "summary.json").read_text())
     assert summary["summary"]["episodes"] == 2 and "ALP-MBD on task traffic" in capsys.readouterr().out
+
+
+def test_an_episode_is_recorded_and_drawn_as_a_gif(tmp_path):
+    from PIL import Image
+
+    from alpmbd.tasks.traffic import plots
+
+    task = TrafficTask(dataclasses.replace(traffic.scenario_set("val", 2)[1], duration=1.0))
+    method = methods.lp_mbd(sigma_max=0.3, num_samples=8, temperature=traffic.TEMPERATURE)
+    controller = mpc.Controller(task, mpc.MPCConfig(horizon=6, sampler=method.config))
+    step = lambda k, s, p: controller(k, s, p, 3, method.schedule)  # noqa: E731
+    frames = plots.record_episode(task, step, controller.initial_plan(), jax.random.key(0))
+    assert frames["pose"].shape == (11, 4) and frames["plan_xy"].shape == (10, 6, 2)
+    assert frames["others"].shape == (11, 5, task.params.max_vehicles) and set(frames["T"]) == {3}
+    np.testing.assert_allclose(frames["sigma_max"], 0.3, rtol=1e-6)
+    path = plots.animate(frames, tmp_path / "episode.gif", every=5)
+    with Image.open(path) as gif:
+        assert gif.format == "GIF" and gif.n_frames == 2

@@ -4,7 +4,8 @@
 * :mod:`~alpmbd.tasks.traffic.scenarios`: scenarios as data, as arrays (batched) and as JSON;
 * :mod:`~alpmbd.tasks.traffic.generator`: generated scenarios, their seed sets, the feasibility check;
 * :mod:`~alpmbd.tasks.traffic.observation`: the scheduler's observation (nearest vehicles per lane, TTC);
-* :mod:`~alpmbd.tasks.traffic.task`: :class:`TrafficTask`, reset / step / planning reward.
+* :mod:`~alpmbd.tasks.traffic.task`: :class:`TrafficTask`, reset / step / planning reward;
+* :mod:`~alpmbd.tasks.traffic.plots`: an episode recorded and drawn as a GIF.
 """
 
 from alpmbd.tasks.traffic.generator import check_feasible, generate, scenario_set, wait_behind
