@@ -69,9 +69,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def plugin_imports(argv: Sequence[str]) -> list[str]:
+    """The values of ``--import X`` / ``--import=X`` in ``argv``, in order."""
+    found = []
+    for i, arg in enumerate(argv):
+        if arg == "--import" and i + 1 < len(argv):
+            found.append(argv[i + 1])
+        elif arg.startswith("--import="):
+            found.append(arg.partition("=")[2])
+    return found
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 done, 1 an OS error, 2 bad input, 130 interrupted)."""
-    parser = build_parser()
+    """Run the CLI; returns the exit status (0 done, 1 an OS error, 2 bad input, 130 interrupted).
+
+    The modules and files of ``--import`` are imported before the parser is built, so that the methods
+    and tasks they register are choices of ``--method`` and ``--task`` and their parameters have flags.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        from alpmbd.tasks import registry
+
+        for target in plugin_imports(argv):
+            registry.import_plugin(target)
+        parser = build_parser()
+    except validation.InputError as err:
+        print(f"alpmbd: error: {_one_line(str(err))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
     try:

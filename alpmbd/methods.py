@@ -13,6 +13,9 @@ one :func:`register_method` call::
 
     register_method(MethodSpec("mine", "Mine", my_method, "tab:green",
                                (MethodParam("sigma", 0.5, "constant std > 0"),)))
+
+Each parameter is then a ``--<param>`` flag of every command that takes a method
+(:mod:`alpmbd.experiments.method_args`); outside the package, ``--import FILE`` registers it.
 """
 
 from __future__ import annotations

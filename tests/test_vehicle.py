@@ -188,15 +188,27 @@ def test_vehicle_subcommand_options_and_the_method_registry():
         "method": "lp",
         "track": "s",
         "T": 17,
-        "sigma_max": 1.8,
-        "beta0": 1e-4,
-        "beta1": 1e-2,
-        "sigma": 0.3,
+        "sigma": None,  # the method parameters' flags: None, the registered default (below)
+        "elite_fraction": None,
+        "beta0": None,
+        "beta1": None,
+        "sigma_max": None,
         "seeds": 5,
         "samples": 100,
         "horizon": 50,
+        "imports": None,
         "quiet": False,
         "out": None,
+    }
+    # no flag given: the run uses every parameter's registered default, as VehicleRunConfig's own defaults
+    defaults = vehicle_tracking.VehicleRunConfig()
+    assert (defaults.sigma_max, defaults.beta0, defaults.beta1, defaults.sigma) == (1.8, 1e-4, 1e-2, 0.3)
+    assert {p.name: p.default for s in methods.METHOD_SPECS.values() for p in s.params} == {
+        "sigma": 0.3,
+        "elite_fraction": 0.1,
+        "beta0": 1e-4,
+        "beta1": 1e-2,
+        "sigma_max": 1.8,
     }
     assert vehicle_tracking.Config is vehicle_tracking.VehicleRunConfig
     # every registered method builds through its spec with the config's own parameters

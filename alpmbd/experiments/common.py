@@ -161,13 +161,20 @@ def add_task_args(parser, task_help: str, option_help: str) -> None:
         metavar="KEY=VALUE",
         help=f"an option of a non-vehicle --task ({option_help})",
     )
+    add_import_arg(parser, "outside tasks call register_task (and methods register_method)")
+
+
+def add_import_arg(parser, what: str) -> None:
+    """``--import MODULE_OR_FILE`` (repeatable, ``args.imports``): modules or ``.py`` files imported first, where
+    ``what`` (e.g. ``"outside tasks call register_task"``); :func:`alpmbd.cli.main` imports them before it builds
+    the parser, so that a method registered there has its ``--method`` choice and parameter flags."""
     parser.add_argument(
         "--import",
         dest="imports",
         action="append",
         default=None,
         metavar="MODULE_OR_FILE",
-        help="import a module or .py file first, where outside tasks call register_task (repeatable)",
+        help=f"import a module or .py file first, where {what} (repeatable)",
     )
 
 

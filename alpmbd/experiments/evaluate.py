@@ -33,8 +33,8 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from alpmbd import io, methods, schedules
-from alpmbd.experiments import common, risk, task_evaluation
+from alpmbd import io, methods
+from alpmbd.experiments import common, method_args, risk, task_evaluation
 from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
     DEFAULT_BATCH,
     DEFAULT_T,
@@ -51,7 +51,7 @@ from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API
     policy_observation,
     policy_scheduler,
 )
-from alpmbd.experiments.evaluate_config import EvaluateConfig
+from alpmbd.experiments.evaluate_config import PARAM_FIELDS, EvaluateConfig
 from alpmbd.experiments.evaluation_summary import (  # noqa: F401  (re-exported)
     EPISODE_SETTINGS,
     ORACLE_OUTCOMES,
@@ -137,13 +137,13 @@ def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> d
 
 
 def _cmd(args: argparse.Namespace) -> int:
+    fields, params = method_args.split_params(method_args.given_params(args), PARAM_FIELDS)
     config = EvaluateConfig(
         policy=args.policy,
         method=args.method,
         T=args.T,
-        sigma_max=args.sigma_max,
-        beta0=args.beta0,
-        beta1=args.beta1,
+        **fields,
+        params=params,
         tracks=args.tracks,
         seeds=args.seeds,
         seed=args.seed,
@@ -229,7 +229,8 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd evaluate`` (``--policy DIR | --method M [--T --sigma-max --beta0 --beta1]``, tracks, seeds)."""
+    """Register ``alpmbd evaluate`` (``--policy DIR | --method M [--T] [--<param> ...]``, tracks, seeds); the method
+    parameters' flags come from the registered methods (:func:`alpmbd.experiments.method_args.add_method_args`)."""
     p = subparsers.add_parser(
         "evaluate",
         help="one method or policy on a track set (the 50 validation tracks by default), episodes batched",
@@ -241,9 +242,7 @@ def add_subcommand(subparsers) -> None:
         "--method", default=None, choices=methods.method_names(), help="a fixed-schedule method (or give --policy)"
     )
     p.add_argument("--T", type=int, default=None, help=f"the method's noise levels, >= 2 [{DEFAULT_T}]")
-    p.add_argument("--sigma-max", type=float, default=None, help=f"LP top std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
-    p.add_argument("--beta0", type=float, default=None, help=f"VP first beta [{schedules.DEFAULT_BETA0}]")
-    p.add_argument("--beta1", type=float, default=None, help=f"VP last beta [{schedules.DEFAULT_BETA1}]")
+    method_args.add_method_args(p)
     p.add_argument(
         "--tracks",
         default=VALIDATION_GROUP,

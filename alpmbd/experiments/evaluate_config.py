@@ -9,8 +9,8 @@ from typing import Any
 from alpmbd import methods, mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
 from alpmbd.experiments import lookahead_oracle as lookahead_lib
+from alpmbd.experiments import method_args, task_evaluation
 from alpmbd.experiments import oracle as oracle_lib
-from alpmbd.experiments import task_evaluation
 from alpmbd.experiments.batched_episodes import (
     DEFAULT_BATCH,
     DEFAULT_T,
@@ -29,6 +29,10 @@ from alpmbd.experiments.track_sets import (
 )
 from alpmbd.tasks import registry, vehicle
 
+PARAM_FIELDS = ("sigma_max", "beta0", "beta1")
+"""Method parameters :class:`EvaluateConfig` keeps as fields of their own (as its ``config.json`` records them);
+every other one is in ``params``."""
+
 
 # -- the experiment -------------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +46,9 @@ class EvaluateConfig:
       T: the method's noise levels, >= 2 (None: 17); ``method`` only.
       sigma_max: LP's top std > 0 (None: 1.8); ``lp`` only.
       beta0, beta1: VP's betas in (0, 1) (None: 1e-4, 1e-2); ``vp`` only.
+      params: the method's other parameters (:attr:`alpmbd.methods.MethodSpec.params`, e.g. ``sigma``
+        of MPPI and CEM or a parameter of a method registered outside), ``(name, value)`` pairs or a
+        mapping; each must be one of the method's (None of the above and missing here: its default).
       tracks: comma-separated track groups: ``val`` (default), ``dev``, ``test``, ``ood``
         (:mod:`~alpmbd.experiments.track_sets`; ``test`` and ``ood`` are sealed), ``s``,
         ``oval``, ``eight``, ``gen-<seed>`` or ``*.json``.
@@ -82,6 +89,7 @@ class EvaluateConfig:
     sigma_max: float | None = None
     beta0: float | None = None
     beta1: float | None = None
+    params: tuple[tuple[str, float], ...] = ()
     tracks: str = VALIDATION_GROUP
     seeds: int = 1
     seed: int = 0
@@ -112,6 +120,7 @@ class EvaluateConfig:
         object.__setattr__(self, "against", tuple(str(p) for p in self.against))
         object.__setattr__(self, "task_options", tuple((str(k), v) for k, v in dict(self.task_options).items()))
         object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_FIELDS))
         for target in self.imports:
             registry.import_plugin(target)
         registry.get_task(self.task)
@@ -147,17 +156,16 @@ class EvaluateConfig:
         validation.check_choice("oracle outcome", self.oracle_outcome, ORACLE_OUTCOMES)
         if self.oracle:
             self.oracle_grid()  # checks the tolerance and probes
-        schedule_options = (self.T, self.sigma_max, self.beta0, self.beta1)
-        if self.policy is not None and any(v is not None for v in schedule_options):
+        given = self.method_params()
+        if self.method is None and (self.T is not None or given):
+            flags = ", ".join(method_args.flag(n) for n in method_args.param_names())
             raise validation.InputError(
-                "--T, --sigma-max, --beta0 and --beta1 apply to --method, not --policy (the policy picks its schedule)."
+                f"--T and the method parameters ({flags}) apply to --method, not --policy or --oracle (the policy "
+                "or the oracle picks its schedule)."
             )
         if self.method is not None:
             validation.check_choice("method", self.method, methods.method_names())
-            if self.sigma_max is not None and self.method != "lp":
-                raise validation.InputError(f"--sigma-max applies to --method lp, not {self.method}.")
-            if (self.beta0 is not None or self.beta1 is not None) and self.method != "vp":
-                raise validation.InputError(f"--beta0/--beta1 apply to --method vp, not {self.method}.")
+            method_args.check_params(given, [self.method])
             if self.T is not None:
                 validation.check_int_at_least("T", self.T, 2)
         parse_tracks(self.tracks)
@@ -175,6 +183,12 @@ class EvaluateConfig:
         self.policy_guard()  # checks the guard's settings
         if self.method is not None:
             self.scheduler()  # checks the schedule parameters
+
+    def method_params(self) -> dict[str, float]:
+        """``{parameter: value}`` of the method parameters given: the fields of :data:`PARAM_FIELDS` that are
+        set, then ``params``."""
+        fields = {name: getattr(self, name) for name in PARAM_FIELDS if getattr(self, name) is not None}
+        return fields | dict(self.params)
 
     def oracle_grid(self) -> oracle_lib.OracleGrid | lookahead_lib.LookaheadGrid:
         """The oracle's grid (default choices) at this config's outcome, tolerance, probes (and segment, window)."""
@@ -207,7 +221,7 @@ class EvaluateConfig:
             if self.oracle_outcome == "lookahead":
                 return lookahead_lib.LookaheadOracleScheduler(self.oracle_grid(), config)
             return oracle_lib.OracleScheduler(self.oracle_grid(), config)
-        params = {"sigma_max": self.sigma_max, "beta0": self.beta0, "beta1": self.beta1}
+        params = self.method_params()
         T = DEFAULT_T if self.T is None else self.T
         if self.best_of is not None:
             return oracle_lib.best_of_scheduler(

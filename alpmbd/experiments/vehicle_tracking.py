@@ -19,13 +19,18 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
-from alpmbd.experiments import common
-from alpmbd.tasks import vehicle
+from alpmbd.experiments import common, method_args
+from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
 from alpmbd.tasks.vehicle import tracks as tracks_lib
 
 T_LIMIT = 2**31 - 1
 """Largest ``T`` (the sampler carries it as an int32)."""
+
+
+PARAM_FIELDS = ("sigma_max", "beta0", "beta1", "sigma")
+"""Method parameters :class:`VehicleRunConfig` keeps as fields of their own (as its ``config.json`` records them);
+every other one is in ``params``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,11 +45,14 @@ class VehicleRunConfig:
       sigma_max: LP-MBD's top std.
       beta0, beta1: VP-MBD's schedule.
       sigma: constant std of MPPI and CEM.
+      params: the method's other parameters, ``(name, value)`` pairs or a mapping (e.g. CEM's
+        ``elite_fraction`` or a parameter of a method registered outside); each must be one of the method's.
       seeds: episodes, >= 1.
       num_samples: ``N``.
       horizon: ``H``.
       temperature: weighting temperature (normalized softmax).
       seed: base PRNG seed; episode ``i`` uses ``key(seed + i)``.
+      imports: modules or ``.py`` files imported first (where outside methods register themselves).
     """
 
     method: str = "lp"
@@ -59,9 +67,16 @@ class VehicleRunConfig:
     horizon: int = 50
     temperature: float = vehicle.TEMPERATURE
     seed: int = 0
+    params: tuple[tuple[str, float], ...] = ()
+    imports: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_FIELDS))
         validation.check_choice("method", self.method, methods.method_names())
+        method_args.check_params(dict(self.params), [self.method])
         track_files.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("T", self.T, 2)
         if self.T > T_LIMIT:
@@ -72,7 +87,7 @@ class VehicleRunConfig:
     def make_method(self) -> methods.Method:
         """The sampler method this config names, built through the method registry."""
         spec = methods.get_spec(self.method)
-        params = spec.pick_params(dataclasses.asdict(self))
+        params = spec.pick_params({name: getattr(self, name) for name in PARAM_FIELDS} | dict(self.params))
         return spec.build(params, num_samples=self.num_samples, temperature=self.temperature)
 
 
@@ -278,17 +293,19 @@ def format_summary(payload: dict) -> str:
 
 
 def _cmd(args: argparse.Namespace) -> int:
+    given = method_args.given_params(args)
+    method_args.check_params(given, [args.method])
+    fields, params = method_args.split_params(given, PARAM_FIELDS)
     config = VehicleRunConfig(
         method=args.method,
         track=args.track,
         T=args.T,
-        sigma_max=args.sigma_max,
-        beta0=args.beta0,
-        beta1=args.beta1,
-        sigma=args.sigma,
+        **fields,
         seeds=args.seeds,
         num_samples=args.samples,
         horizon=args.horizon,
+        params=params,
+        imports=tuple(args.imports or ()),
     )
     out = common.out_dir(args, "vehicle")
     payload = run(config, out, progress=not args.quiet)
@@ -298,7 +315,8 @@ def _cmd(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd vehicle`` (method, track, schedule parameters, seeds, sizes, ``--quiet``, ``--out``)."""
+    """Register ``alpmbd vehicle`` (method, track, the method parameters' flags of
+    :func:`alpmbd.experiments.method_args.add_method_args`, seeds, sizes, ``--import``, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser(
         "vehicle",
         help="receding-horizon vehicle tracking with a fixed-schedule method",
@@ -308,12 +326,10 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--method", default="lp", choices=methods.method_names(), help="fixed-schedule method [lp]")
     p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
     p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
-    p.add_argument("--sigma-max", type=float, default=schedules.DEFAULT_SIGMA_MAX, help="LP top std > 0 [1.8]")
-    p.add_argument("--beta0", type=float, default=schedules.DEFAULT_BETA0, help="VP first beta [1e-4]")
-    p.add_argument("--beta1", type=float, default=schedules.DEFAULT_BETA1, help="VP last beta [1e-2]")
-    p.add_argument("--sigma", type=float, default=0.3, help="MPPI/CEM constant std > 0 [0.3]")
+    method_args.add_method_args(p)
     p.add_argument("--seeds", type=int, default=5, help="episodes, >= 1 [5]")
     p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
     p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    common.add_import_arg(p, "outside methods call register_method")
     common.add_run_args(p, "vehicle")
     p.set_defaults(func=_cmd)

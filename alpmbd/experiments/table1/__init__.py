@@ -42,7 +42,7 @@ from pathlib import Path
 from alpmbd import methods as methods_lib
 from alpmbd import validation
 from alpmbd.devices import host_device_flags, prepare_devices
-from alpmbd.experiments import common
+from alpmbd.experiments import common, method_args
 from alpmbd.experiments.table1.cells import RESULT_FORMAT, cell_key, cell_path, read_cell, scan_cells, write_cell
 from alpmbd.experiments.table1.config import (
     BUDGETS,
@@ -134,6 +134,7 @@ def _cmd(args: argparse.Namespace) -> int:
     devices = 1 if args.devices is None and args.backend == "mujoco" else args.devices
     first_seed, seeds = parse_seeds(args.seeds)
     defaults = Table1Config()
+    fields, params = method_args.split_params(method_args.given_params(args), PARAM_OVERRIDES)
     config = Table1Config(
         scale=args.scale,
         tasks=_split(args.tasks, "tasks") or defaults.tasks,
@@ -149,6 +150,9 @@ def _cmd(args: argparse.Namespace) -> int:
         horizon=args.horizon,
         render=not args.no_render,
         render_format=args.render,
+        **fields,
+        params=params,
+        imports=tuple(args.imports or ()),
     )
     out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
@@ -220,6 +224,7 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--samples", type=int, default=None, help="override N, samples per level")
     p.add_argument("--T", type=int, default=None, help="override T, noise levels (T-1 iterations), >= 2")
     p.add_argument("--horizon", type=int, default=None, help="override H, actions per sequence")
+    method_args.add_method_args(p)  # overrides of each selected method's parameter of that name
     p.add_argument(
         "--render",
         default="gif",
@@ -240,5 +245,6 @@ def add_subcommand(subparsers) -> None:
         help="folder of compact cell records (key, scores, timings; small enough to commit, e.g. under results/): "
         "written as cells finish, and cells found there are not run again [none]",
     )
+    common.add_import_arg(p, "outside methods call register_method")
     common.add_run_args(p, "table1")
     p.set_defaults(func=_cmd)

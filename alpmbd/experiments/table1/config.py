@@ -13,6 +13,7 @@ from typing import Any
 
 from alpmbd import methods as methods_lib
 from alpmbd import validation
+from alpmbd.experiments import method_args
 from alpmbd.tasks import brax_tasks
 
 SCALES = ("quick", "paper")
@@ -77,12 +78,16 @@ class Table1Config:
       elite_fraction: CEM's elite fraction (None: the registered default, 0.1).
         Each of these five overrides the parameter of that name of every selected method
         that has one (:meth:`method_params`).
+      params: overrides of other method parameters (of a method registered outside), ``(name, value)``
+        pairs or a mapping, applied the same way. Every override must be a parameter of a selected method.
       fast_compile: on a CPU, compile with XLA's ``xla_cpu_use_fusion_emitters=False``
         (about a third less compile time at the same speed; ``docs/brax.md``).
       render: write the renders and the convergence plot.
       render_format: the renders' format, one of :data:`RENDER_FORMATS` (default ``gif``, as
         the CLI's ``--render``). Renders are no results: this is not part of a cell's key or of the sweep's
         identity, and a GIF without an OpenGL backend is skipped with one sentence.
+      imports: modules or ``.py`` files imported first (where outside methods register themselves; the
+        CLI imports them before it builds its parser, so that ``methods`` defaults to every one registered).
     """
 
     scale: str = "quick"
@@ -105,8 +110,16 @@ class Table1Config:
     fast_compile: bool = True
     render: bool = True
     render_format: str = "gif"
+    params: tuple[tuple[str, float], ...] = ()
+    imports: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        from alpmbd.tasks import registry
+
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_OVERRIDES))
         validation.check_choice("scale", self.scale, SCALES)
         validation.check_choice("render format", self.render_format, RENDER_FORMATS)
         if not self.tasks:
@@ -139,8 +152,12 @@ class Table1Config:
             "sigma": validation.check_positive,
             "elite_fraction": lambda name, v: validation.check_half_open_interval(name, v, 0.0, 1.0),
         }
+        method_args.check_params(self.param_overrides(), self.methods, "--methods")
         for name, value in self.param_overrides().items():
-            checks[name](name, value)
+            if name in checks:
+                checks[name](name, value)
+        for method in self.methods:  # a parameter of an outside method: its schedule's own checks
+            make_method(method, self.method_params(method), self.budget, 1.0).schedule.validate()
 
     @property
     def seed_range(self) -> range:
@@ -162,8 +179,9 @@ class Table1Config:
         return task.temperature if self.temperature is None else float(self.temperature)
 
     def param_overrides(self) -> dict[str, float]:
-        """``{parameter: value}`` of the :data:`PARAM_OVERRIDES` fields that are set (not None)."""
-        return {name: getattr(self, name) for name in PARAM_OVERRIDES if getattr(self, name) is not None}
+        """``{parameter: value}`` of the :data:`PARAM_OVERRIDES` fields that are set (not None), then ``params``."""
+        fields = {name: getattr(self, name) for name in PARAM_OVERRIDES if getattr(self, name) is not None}
+        return fields | dict(self.params)
 
     def method_params(self, method: str) -> dict[str, Any]:
         """Schedule/weighting parameters of ``method`` (the same for every task).
