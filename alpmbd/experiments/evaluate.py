@@ -119,18 +119,7 @@ def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> d
     result = task_evaluation.evaluate_task(
         task, scheduler, config.episodes, config.seed, config.horizon, config.batch, progress
     )
-    payload = {
-        "sealed": None,
-        "method": scheduler.label,
-        "scheduler": scheduler.describe(),
-        "task": config.task,
-        "summary": task_evaluation.summarize(result["episodes"]),
-        "wall_s": result["wall_s"],
-        "num_steps": result["num_steps"],
-        "batch": result["batch"],
-        "backend": result["backend"],
-        "against": {},
-    }
+    payload = {**task_evaluation.summary_payload(config.task, scheduler, result), "against": {}}
     io.write_json(out / "episodes.json", {"method": scheduler.label, "episodes": result["episodes"]})
     io.write_json(out / "summary.json", payload)
     return payload

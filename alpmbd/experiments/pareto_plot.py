@@ -98,7 +98,7 @@ def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) ->
                 alpha=0.7,
             )
         ax.scatter(x, rw["mean"], marker=marker, s=size, facecolors="none", edgecolors=edge, linewidths=1.2, zorder=3)
-        if s["collision_rate"] > 0:
+        if (s["collision_rate"] or 0) > 0:  # None: a task without a collision metric
             ax.scatter(x, rw["mean"], marker="x", s=size * 0.8, color="red", linewidths=1.5, zorder=4)
 
     for ax, cost, xlabel in (
@@ -112,9 +112,13 @@ def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) ->
                     for r in grid
                     if r["scheduler"]["method"] == "lp" and r["scheduler"]["params"]["sigma_max"] == sigma
                 ),
-                key=lambda r: r["summary"][cost],
+                key=lambda r: (r["summary"][cost] is None, r["summary"][cost] or 0.0),
             )
-            inside = [r for r in members if (r["summary"]["reward"]["mean"] or low - 1) >= low]
+            inside = [
+                r
+                for r in members
+                if r["summary"][cost] is not None and (r["summary"]["reward"]["mean"] or low - 1) >= low
+            ]
             ax.plot(
                 [r["summary"][cost] for r in inside],
                 [r["summary"]["reward"]["mean"] for r in inside],
@@ -128,7 +132,10 @@ def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) ->
                 draw(ax, r, r["summary"][cost], lp_colour(sigma), "o")
         for name in ("vp", "mppi", "cem"):
             spec = methods.get_spec(name)
-            members = sorted((r for r in grid if r["scheduler"]["method"] == name), key=lambda r: r["summary"][cost])
+            members = sorted(
+                (r for r in grid if r["scheduler"]["method"] == name),
+                key=lambda r: (r["summary"][cost] is None, r["summary"][cost] or 0.0),
+            )
             for r in members:
                 draw(ax, r, r["summary"][cost], spec.colour, MARKERS[name], 55)
             if members:
@@ -159,6 +166,8 @@ def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) ->
         ax.set_ylim(low, high)
         ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3)
+        if not any(r["summary"][cost] is not None for r in rows):  # a non-vehicle task's sweep: no latency
+            ax.text(0.5, 0.5, "not measured on this task", ha="center", va="center", transform=ax.transAxes)
     axes[0].set_ylabel("mean episode reward (95% t CI); red x: collided")
     axes[0].legend(fontsize=6.5, loc="lower right", ncol=2)
 

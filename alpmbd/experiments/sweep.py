@@ -6,7 +6,10 @@ seeds and keys): LP-MBD at every ``sigma_max`` of :data:`LP_SIGMAS` and ``T`` of
 :data:`LP_TS`, VP-MBD (default betas) at every ``T`` of :data:`VP_TS`, MPPI and CEM at
 ``T = 17`` (``--quick``: the tiny :data:`QUICK_GRID`, for tests). ``--policies`` adds ALP
 points: ``alpmbd evaluate`` output folders (read, they must be on the same episodes) or
-policy folders (evaluated here).
+policy folders (evaluated here). ``--task NAME`` (with ``--task-option``, ``--import``) runs the
+same grid on a registered non-vehicle task instead, every point on the same ``--episodes``
+random starts and keys (:mod:`alpmbd.experiments.task_evaluation`, as ``alpmbd evaluate --task``);
+there no latency is measured, so its points are on the ``T`` front only.
 
 Each point's result goes to ``points/<name>.json`` as soon as it is done; running again
 with the same ``--out`` skips the points already there (resume), and a different setting
@@ -23,15 +26,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 from pathlib import Path
+from typing import Any
 
-import jax
-
-from alpmbd import io, mpc, provenance, validation
-from alpmbd.experiments import common, evaluate, pareto_plot, sweep_target, track_sets
+from alpmbd import io, provenance, validation
+from alpmbd.experiments import common, evaluate, pareto_plot, sweep_points, sweep_target, task_evaluation, track_sets
+from alpmbd.experiments.sweep_points import point_row  # noqa: F401  (re-exported)
 from alpmbd.experiments.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
-from alpmbd.tasks import vehicle
-from alpmbd.tasks.vehicle import track_files
+from alpmbd.tasks import registry, vehicle
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
 """LP-MBD's ``sigma_max`` values of the grid."""
@@ -88,8 +91,23 @@ def grid_points(grid: Grid) -> tuple[GridPoint, ...]:
     return tuple(points)
 
 
-COMPARED = ("tracks", "seeds", "seed", "quick", "num_samples", "horizon", "temperature", "batch", "latency_calls")
-"""Settings a resumed folder must share with the run (every one but ``policies`` and ``retime``)."""
+COMPARED = (
+    "tracks",
+    "seeds",
+    "seed",
+    "quick",
+    "num_samples",
+    "horizon",
+    "temperature",
+    "batch",
+    "latency_calls",
+    "task",
+    "task_options",
+    "episodes",
+)
+"""Settings a resumed folder must share with the run (every one but ``policies``, ``retime`` and ``imports``)."""
+ADDED = {"task": registry.VEHICLE, "task_options": [], "episodes": 32}
+"""Settings a sweep's ``config.json`` holds since ``--task``: a folder written before holds the vehicle's."""
 
 EPISODE_SETTINGS = evaluate.EPISODE_SETTINGS
 """Settings an ``alpmbd evaluate`` folder given to ``--policies`` must share with the sweep."""
@@ -111,6 +129,13 @@ class SweepConfig:
       retime: re-measure the latency of every finished grid point (and nothing else) before
         writing the outputs: run it with nothing else on the machine, after a sweep that
         shared it (its per-point timings are then not measurements).
+      task: a registered schedulable task (:mod:`alpmbd.tasks.registry`): ``vehicle`` (default) runs on
+        ``tracks``; another task on ``episodes`` starts of its own ``random_start``, as ``alpmbd evaluate
+        --task`` (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds``, ``policies``
+        and ``retime`` do not apply and no latency is measured (its points are on the ``T`` front only).
+      task_options: ``(KEY, value)`` options of a non-vehicle task.
+      imports: modules or ``.py`` files imported first (where outside tasks register themselves).
+      episodes: a non-vehicle task's episodes, >= 1.
     """
 
     tracks: str = evaluate.VALIDATION_GROUP
@@ -124,9 +149,35 @@ class SweepConfig:
     batch: int = evaluate.DEFAULT_BATCH
     latency_calls: int = evaluate.MIN_LATENCY_CALLS
     retime: bool = False
+    task: str = registry.VEHICLE
+    task_options: tuple[tuple[str, Any], ...] = ()
+    imports: tuple[str, ...] = ()
+    episodes: int = 32
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
+        object.__setattr__(self, "task_options", tuple((str(k), v) for k, v in dict(self.task_options).items()))
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        registry.get_task(self.task)
+        validation.check_int_at_least("episodes", self.episodes, 1)
+        if self.task != registry.VEHICLE:
+            vehicle_only = {
+                "--tracks": self.tracks != evaluate.VALIDATION_GROUP,
+                "--seeds": self.seeds != 1,
+                "--policies": bool(self.policies),
+                "--retime": self.retime,
+            }
+            used = [flag for flag, on in vehicle_only.items() if on]
+            if used:
+                raise validation.InputError(f"{used[0]} applies to the vehicle task, not to task {self.task!r}.")
+            registry.task_options(self.task, dict(self.task_options))  # checks the options
+        elif self.task_options:
+            raise validation.InputError(
+                f"--task-option applies to a non-vehicle --task; the vehicle runs on --tracks, got "
+                f"{[k for k, _ in self.task_options]}."
+            )
         evaluate.parse_tracks(self.tracks)
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("seed", self.seed, 0)
@@ -158,10 +209,10 @@ def _check_resume(config: SweepConfig, out: Path) -> None:
         old = io.read_json(path)
     except (OSError, ValueError):
         raise validation.InputError(f"{path} exists but is not readable JSON; use another --out.") from None
-    new = dataclasses.asdict(config)
+    new = json.loads(json.dumps(dataclasses.asdict(config)))  # as config.json holds it (tuples as lists)
     for key in COMPARED:
-        if not isinstance(old, dict) or old.get(key) != new[key]:
-            there = old.get(key) if isinstance(old, dict) else None
+        if not isinstance(old, dict) or old.get(key, ADDED.get(key)) != new[key]:
+            there = old.get(key, ADDED.get(key)) if isinstance(old, dict) else None
             raise validation.InputError(
                 f"{out} holds a sweep with {key}={there!r}, this run has {key}={new[key]!r}; "
                 "use the same settings to resume or another --out."
@@ -194,76 +245,6 @@ def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
 
 
 # -- the sweep ------------------------------------------------------------------------------------------
-def _read_point(path: Path, name: str) -> dict | None:
-    """A finished point's payload, or None when the file is missing or not one (then it is redone)."""
-    if not path.is_file():
-        return None
-    try:
-        payload = io.read_json(path)
-    except (OSError, ValueError):
-        return None
-    return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
-
-
-def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, groups, revision: dict) -> dict:
-    result = evaluate.evaluate_episodes(
-        track_list,
-        scheduler,
-        groups=groups,
-        seeds=config.seeds,
-        seed=config.seed,
-        horizon=config.horizon,
-        batch=config.batch,
-        latency_calls=config.latency_calls,
-    )
-    payload = evaluate.summary_payload(scheduler, result)
-    return {"name": name, **payload, "code_revision": revision, "episodes": result["episodes"]}
-
-
-def point_row(payload: dict, kind: str) -> dict:
-    """``sweep.json``'s entry of a point: its identity, summary and latency table (no per-episode records)."""
-    s = payload["scheduler"]
-    return {
-        "name": payload["name"],
-        "kind": kind,
-        "method": payload["method"],
-        "scheduler": s,
-        "summary": payload["summary"],
-        "groups": payload.get("groups", {}),
-        "latency_ms": payload["latency_ms"],
-        "wall_s": payload["wall_s"],
-    }
-
-
-def _retime(config: SweepConfig, out: Path, points, schedulers, track_list, progress: bool) -> None:
-    """Re-measure every finished grid point's latency; rewrite its ``ms_per_step`` (episodes and summary)."""
-    import time
-
-    from tqdm import tqdm
-
-    stacked = track_files.stack_tracks(track_list)  # the padding evaluate_episodes timed with
-    first = jax.tree_util.tree_map(lambda x: x[0], stacked)
-    task = vehicle.make_task(track_list[0])
-    for point, scheduler in tqdm(
-        list(zip(points, schedulers, strict=True)), desc="retime", disable=not progress, unit="point"
-    ):
-        path = out / "points" / f"{point.name}.json"
-        payload = _read_point(path, point.name)
-        if payload is None:
-            continue
-        mpc_config = mpc.MPCConfig(horizon=config.horizon, sampler=scheduler.method.config)
-        table = evaluate.fixed_latency(task, scheduler, mpc_config, first, config.latency_calls, config.seed)
-        ms = table[scheduler.T]["median_ms"]
-        for episode in payload["episodes"]:
-            episode["ms_per_step"] = ms
-        payload["latency_ms"] = {str(T): row for T, row in table.items()}
-        payload["summary"]["mean_ms_per_step"] = ms
-        for group in payload.get("groups", {}).values():
-            group["mean_ms_per_step"] = ms
-        payload["retimed"] = time.strftime("%Y-%m-%dT%H:%M:%S")
-        io.write_json(path, payload)
-
-
 def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     """Evaluate every grid point not already in ``out/points`` and the ALP points; write the sweep's files.
 
@@ -273,7 +254,18 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     from tqdm import tqdm
 
     out = Path(out)
-    track_list, groups = evaluate.resolve_tracks(config.tracks)
+    if config.task == registry.VEHICLE:
+        track_list, groups = evaluate.resolve_tracks(config.tracks)
+
+        def evaluate_point(name, scheduler, revision):
+            return sweep_points.evaluate_point(config, name, scheduler, track_list, groups, revision)
+    else:
+        task = task_evaluation.build_task(config.task, dict(config.task_options), None)
+        groups = []
+
+        def evaluate_point(name, scheduler, revision):
+            return sweep_points.evaluate_task_point(config, task, name, scheduler, revision)
+
     _check_resume(config, out)
     entries = [_policy_entry(config, p, i) for i, p in enumerate(config.policies)]
     points = grid_points(config.grid)
@@ -286,16 +278,16 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     todo = [(p.name, s) for p, s in zip(points, schedulers, strict=True)]
     todo += [(e["name"], e["scheduler"]) for e in entries if e["kind"] == "policy"]
     if config.retime:
-        _retime(config, out, points, schedulers, track_list, progress)
+        sweep_points.retime(config, out, points, schedulers, track_list, progress)
     done: dict[str, dict] = {}
     skipped = 0
     with tqdm(total=len(todo), desc="sweep", disable=not progress, unit="point") as bar:
         for name, scheduler in todo:
             path = out / "points" / f"{name}.json"
-            payload = _read_point(path, name)
+            payload = sweep_points.read_point(path, name)
             if payload is None:
                 bar.set_postfix_str(name)
-                payload = _evaluate_point(config, name, scheduler, track_list, groups, revision)
+                payload = evaluate_point(name, scheduler, revision)
                 io.write_json(path, payload)
             else:
                 skipped += 1
@@ -353,6 +345,10 @@ def _cmd(args: argparse.Namespace) -> int:
         temperature=args.temperature,
         batch=args.batch,
         retime=args.retime,
+        task=args.task or registry.VEHICLE,
+        task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
+        imports=tuple(args.imports or ()),
+        episodes=args.episodes,
     )
     out = common.out_dir(args, "sweep")
     payload = run(config, out, progress=not args.quiet)
@@ -362,13 +358,14 @@ def _cmd(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, sizes, ``--quiet``, ``--out``)."""
+    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, ``--task``, sizes, ``--quiet``,
+    ``--out``)."""
     p = subparsers.add_parser(
         "sweep",
         help="the LP/VP/MPPI/CEM schedule grid on a track set (val by default) and its Pareto front",
         description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on a track set "
-        "(val by default); writes each grid point as it finishes, the Pareto front and config.json to --out "
-        "(rerun to resume).",
+        "(val by default) or on a registered task's random starts (--task); writes each grid point as it "
+        "finishes, the Pareto front and config.json to --out (rerun to resume).",
     )
     p.add_argument("--tracks", default=evaluate.VALIDATION_GROUP, help="track groups as for evaluate [val]")
     p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
@@ -380,6 +377,12 @@ def add_subcommand(subparsers) -> None:
         action="store_true",
         help="re-measure the latency of every finished grid point (run it with nothing else on the machine)",
     )
+    common.add_task_args(
+        p,
+        "a non-vehicle task runs every point on --episodes starts of its own random_start [vehicle]",
+        "repeatable",
+    )
+    p.add_argument("--episodes", type=int, default=32, help="a non-vehicle task's episodes per point >= 1 [32]")
     evaluate.add_sampler_args(p)
     common.add_run_args(p, "sweep")
     p.set_defaults(func=_cmd)

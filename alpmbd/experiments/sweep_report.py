@@ -57,8 +57,14 @@ def to_markdown(payload: dict) -> str:
     rows = sorted(payload["points"], key=lambda r: (r["summary"]["mean_T"] or 0.0, r["name"]))
     front_T, front_ms = set(payload["pareto"]["T"]), set(payload["pareto"]["ms"])
     c = payload["config"]
+    task = c.get("task", "vehicle")
+    where = (
+        f"{c['tracks']} ({c['seeds']} seed(s) per track"
+        if task == "vehicle"
+        else f"task {task} ({c['episodes']} episodes from its random starts"
+    )
     lines = [
-        f"# Sweep on {c['tracks']} ({c['seeds']} seed(s) per track, N={c['num_samples']}, H={c['horizon']})",
+        f"# Sweep on {where}, N={c['num_samples']}, H={c['horizon']})",
         "",
         "| point | method | parameters | mean T | reward (95% CI) | collision rate | goal rate | ms/step "
         "| front (T) | front (ms) |",
@@ -70,7 +76,8 @@ def to_markdown(payload: dict) -> str:
         reward = "-" if rw["mean"] is None else common.format_interval(rw)
         lines.append(
             f"| {r['name']} | {r['method']} | {_params_text(r)} | {_f(s['mean_T'], '.2f')} | {reward} | "
-            f"{s['collision_rate']:.3f} | {s['goal_rate']:.3f} | {_f(s['mean_ms_per_step'], '.2f')} | "
+            f"{_f(s['collision_rate'], '.3f')} | {_f(s.get('goal_rate'), '.3f')} | "
+            f"{_f(s['mean_ms_per_step'], '.2f')} | "
             f"{'yes' if r['name'] in front_T else ''} | {'yes' if r['name'] in front_ms else ''} |"
         )
     by_name = {r["name"]: r for r in rows}
@@ -82,6 +89,14 @@ def to_markdown(payload: dict) -> str:
         for n in names:
             s = by_name[n]["summary"]
             lines.append(f"- {n}: reward {s['reward']['mean']:.2f} at {s[cost]:.2f}{unit}")
+    if task != "vehicle":
+        lines += [
+            "",
+            "Reward: the summed task reward of an episode, mean over episodes with a 95% Student-t interval. mean T:",
+            "the mean over episodes of the per-episode means. ms/step is not measured on a non-vehicle task; a",
+            "collision rate of - is a task without a collision metric.",
+        ]
+        return "\n".join(lines) + "\n"
     lines += [
         "",
         "Reward: the summed task reward of an episode, mean over episodes (a track's seeds averaged first) with a",

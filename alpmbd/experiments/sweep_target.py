@@ -75,7 +75,9 @@ def target_check(fixed: Sequence[dict], alp: Sequence[dict]) -> dict:
     if not ranked:
         return {"best_fixed": None, "lowest_collision_rate": None, "policies": []}
     best = max(ranked, key=lambda p: p["summary"]["reward"]["mean"])
-    lowest = min(p["summary"]["collision_rate"] for p in fixed)
+    lowest = min(
+        (p["summary"]["collision_rate"] for p in fixed if p["summary"]["collision_rate"] is not None), default=None
+    )
     out = []
     for a in alp:
         s = a["summary"]

@@ -227,6 +227,23 @@ def summarize(records: list[dict]) -> dict:
     }
 
 
+def summary_payload(task_name: str, scheduler, result: dict) -> dict:
+    """``summary.json``'s payload of :func:`evaluate_task`'s ``result`` for ``scheduler`` on task ``task_name``:
+    ``sealed`` (None), ``method``, ``scheduler``, ``task``, ``summary`` (:func:`summarize`), ``wall_s``,
+    ``num_steps``, ``batch`` and ``backend``."""
+    return {
+        "sealed": None,
+        "method": scheduler.label,
+        "scheduler": scheduler.describe(),
+        "task": task_name,
+        "summary": summarize(result["episodes"]),
+        "wall_s": result["wall_s"],
+        "num_steps": result["num_steps"],
+        "batch": result["batch"],
+        "backend": result["backend"],
+    }
+
+
 def format_summary(payload: dict) -> str:
     """One line: method, task, episodes, reward with its interval, worst episode, worst 10%, mean T."""
     s = payload["summary"]

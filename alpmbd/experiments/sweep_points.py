@@ -1,0 +1,104 @@
+"""One point of ``alpmbd sweep``: its evaluation (on the vehicle's track set, or on a registered task's
+random starts through :mod:`alpmbd.experiments.task_evaluation`), its file, its ``sweep.json`` row and the
+re-measurement of its latency."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import jax
+
+from alpmbd import io, mpc
+from alpmbd.experiments import evaluate, task_evaluation
+from alpmbd.tasks import vehicle
+from alpmbd.tasks.vehicle import track_files
+
+
+def read_point(path: Path, name: str) -> dict | None:
+    """A finished point's payload, or None when the file is missing or not one (then it is redone)."""
+    if not path.is_file():
+        return None
+    try:
+        payload = io.read_json(path)
+    except (OSError, ValueError):
+        return None
+    return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
+
+
+def evaluate_point(config, name: str, scheduler, track_list, groups, revision: dict) -> dict:
+    """A vehicle point: every ``(track, seed)`` episode of the sweep (:func:`~alpmbd.experiments.evaluate.
+    evaluate_episodes`), its summary, the code revision and the episodes."""
+    result = evaluate.evaluate_episodes(
+        track_list,
+        scheduler,
+        groups=groups,
+        seeds=config.seeds,
+        seed=config.seed,
+        horizon=config.horizon,
+        batch=config.batch,
+        latency_calls=config.latency_calls,
+    )
+    payload = evaluate.summary_payload(scheduler, result)
+    return {"name": name, **payload, "code_revision": revision, "episodes": result["episodes"]}
+
+
+def evaluate_task_point(config, task, name: str, scheduler, revision: dict) -> dict:
+    """A point on a registered non-vehicle ``task``: ``config.episodes`` random starts, as ``alpmbd evaluate
+    --task`` runs them (:func:`~alpmbd.experiments.task_evaluation.evaluate_task`). No latency is measured
+    (``mean_ms_per_step`` None: the point is on the ``T`` front only)."""
+    result = task_evaluation.evaluate_task(
+        task, scheduler, config.episodes, config.seed, config.horizon, config.batch, progress=False
+    )
+    payload = task_evaluation.summary_payload(config.task, scheduler, result)
+    payload["summary"] |= {"mean_ms_per_step": None}
+    return {
+        "name": name,
+        **payload,
+        "latency_ms": {},
+        "groups": {},
+        "code_revision": revision,
+        "episodes": result["episodes"],
+    }
+
+
+def point_row(payload: dict, kind: str) -> dict:
+    """``sweep.json``'s entry of a point: its identity, summary and latency table (no per-episode records)."""
+    s = payload["scheduler"]
+    return {
+        "name": payload["name"],
+        "kind": kind,
+        "method": payload["method"],
+        "scheduler": s,
+        "summary": payload["summary"],
+        "groups": payload.get("groups", {}),
+        "latency_ms": payload["latency_ms"],
+        "wall_s": payload["wall_s"],
+    }
+
+
+def retime(config, out: Path, points, schedulers, track_list, progress: bool) -> None:
+    """Re-measure every finished vehicle grid point's latency; rewrite its ``ms_per_step`` (episodes and summary)."""
+    from tqdm import tqdm
+
+    stacked = track_files.stack_tracks(track_list)  # the padding evaluate_episodes timed with
+    first = jax.tree_util.tree_map(lambda x: x[0], stacked)
+    task = vehicle.make_task(track_list[0])
+    for point, scheduler in tqdm(
+        list(zip(points, schedulers, strict=True)), desc="retime", disable=not progress, unit="point"
+    ):
+        path = out / "points" / f"{point.name}.json"
+        payload = read_point(path, point.name)
+        if payload is None:
+            continue
+        mpc_config = mpc.MPCConfig(horizon=config.horizon, sampler=scheduler.method.config)
+        table = evaluate.fixed_latency(task, scheduler, mpc_config, first, config.latency_calls, config.seed)
+        ms = table[scheduler.T]["median_ms"]
+        for episode in payload["episodes"]:
+            episode["ms_per_step"] = ms
+        payload["latency_ms"] = {str(T): row for T, row in table.items()}
+        payload["summary"]["mean_ms_per_step"] = ms
+        for group in payload.get("groups", {}).values():
+            group["mean_ms_per_step"] = ms
+        payload["retimed"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+        io.write_json(path, payload)
