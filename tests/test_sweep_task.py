@@ -1,0 +1,103 @@
+"""``alpmbd sweep --task NAME``: the fixed-schedule grid on a registered non-vehicle task (its random starts, as
+``alpmbd evaluate --task`` runs them), resumable point by point, for a built-in task and for one a plugin registers;
+vehicle-only options are refused in one sentence."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from alpmbd import cli
+from alpmbd.experiments import sweep
+from alpmbd.validation import InputError
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "own_scheduled_task.py"
+SIZES = ["--samples", "8", "--horizon", "5", "--temperature", "0.1", "--quiet"]
+GATE = ["--task", "point-gate", "--task-option", "max_steps=6", "--episodes", "3"]
+
+
+def _json(path: Path):
+    return json.loads(path.read_text())
+
+
+def test_a_sweep_on_point_gate_writes_its_points_and_pareto_and_resumes(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert cli.main(["sweep", *GATE, "--quick", *SIZES, "--out", str(out)]) == 0
+    names = [p.name for p in sweep.grid_points(sweep.QUICK_GRID)]
+    assert sorted(p.stem for p in (out / "points").glob("*.json")) == sorted(names)
+    payload = _json(out / "sweep.json")
+    assert payload["config"]["task"] == "point-gate" and payload["config"]["task_options"] == [["max_steps", "6"]]
+    assert payload["config"]["episodes"] == 3 and [r["name"] for r in payload["points"]] == names
+    assert payload["pareto"]["T"] and payload["pareto"]["ms"] == []  # no latency measured on a task
+    for row in payload["points"]:
+        assert row["summary"]["episodes"] == 3 and row["summary"]["mean_T"] == row["scheduler"]["T"]
+    md = (out / "pareto.md").read_text()
+    assert md.startswith("# Sweep on task point-gate (3 episodes from its random starts, N=8, H=5)")
+    assert (out / "pareto.png").stat().st_size > 10_000
+    assert "sweep: 8 points (0 resumed from earlier runs)" in capsys.readouterr().out
+
+    # a point is the episodes alpmbd evaluate --task gives for its schedule: task_evaluation's, not a copy
+    argv = ["evaluate", *GATE, "--method", "lp", "--T", "3", "--sigma-max", "0.5", *SIZES, "--out", str(tmp_path / "e")]
+    assert cli.main(argv) == 0
+    alone = [e["reward"] for e in _json(tmp_path / "e" / "episodes.json")["episodes"]]
+    point = out / "points" / "lp-sigma0.5-T3.json"
+    assert [e["reward"] for e in _json(point)["episodes"]] == alone
+
+    # resume: a deleted point is redone to the same episodes, the others are read back
+    kept = out / "points" / "vp-T3.json"
+    mtime = kept.stat().st_mtime_ns
+    point.unlink()
+    assert cli.main(["sweep", *GATE, "--quick", *SIZES, "--out", str(out)]) == 0
+    assert "(7 resumed from earlier runs)" in capsys.readouterr().out
+    assert [e["reward"] for e in _json(point)["episodes"]] == alone and kept.stat().st_mtime_ns == mtime
+
+    other = ["sweep", "--task", "point-gate", "--task-option", "max_steps=7", "--episodes", "3", "--quick", *SIZES]
+    assert cli.main([*other, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds a sweep with task_options=[['max_steps', '6']]" in err and err.count("\n") == 1
+    assert cli.main(["sweep", "--quick", *SIZES, "--out", str(out)]) == 2  # the vehicle into a point-gate sweep
+    assert "holds a sweep with task='point-gate', this run has task='vehicle'" in capsys.readouterr().err
+
+
+def test_a_folder_written_before_task_resumes_as_the_vehicles(tmp_path):
+    old = {k: v for k, v in json.loads(json.dumps(sweep.dataclasses.asdict(sweep.SweepConfig()))).items()}
+    for key in ("task", "task_options", "imports", "episodes"):
+        del old[key]
+    (tmp_path / "config.json").write_text(json.dumps(old))
+    sweep._check_resume(sweep.SweepConfig(), tmp_path)  # the same vehicle sweep
+    with pytest.raises(InputError, match="holds a sweep with task='vehicle', this run has task='point-gate'"):
+        sweep._check_resume(sweep.SweepConfig(task="point-gate"), tmp_path)
+
+
+def test_a_sweep_on_a_plugin_task(tmp_path):
+    out = tmp_path / "park"
+    argv = ["sweep", "--import", str(EXAMPLE), "--task", "park", "--task-option", "max_steps=5", "--episodes", "2"]
+    assert cli.main([*argv, "--quick", *SIZES, "--out", str(out)]) == 0
+    payload = _json(out / "sweep.json")
+    assert payload["config"]["task"] == "park" and payload["config"]["imports"] == ["examples/own_scheduled_task.py"]
+    lp = _json(out / "points" / "lp-sigma1.8-T5.json")
+    assert lp["task"] == "park" and lp["num_steps"] == 5 and len(lp["episodes"]) == 2
+    assert lp["summary"]["collision_rate"] is None and lp["summary"]["reward"]["mean"] < 0  # no collision metric
+    assert "| - | - | - |" in (out / "pareto.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        ([*GATE, "--tracks", "s"], "--tracks applies to the vehicle task, not to task 'point-gate'."),
+        ([*GATE, "--seeds", "2"], "--seeds applies to the vehicle task, not to task 'point-gate'."),
+        ([*GATE, "--policies", "somewhere"], "--policies applies to the vehicle task"),
+        ([*GATE, "--retime"], "--retime applies to the vehicle task"),
+        (["--task-option", "max_steps=3"], "--task-option applies to a non-vehicle --task"),
+        (["--task", "point-gate", "--task-option", "wings=2"], "task 'point-gate' has no option 'wings'"),
+        (["--task", "boat"], "unknown task 'boat'"),
+        ([*GATE, "--episodes", "0"], "episodes must be an integer >= 1, got 0."),
+    ],
+)
+def test_vehicle_only_sweep_options_are_refused_for_another_task(argv, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["sweep", *argv, "--quick", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and not out.exists()
