@@ -12,7 +12,10 @@ Every experiment module ``m`` in :data:`EXPERIMENTS` provides:
   (``set_defaults(func=...)``) returns the exit status.
 
 Shared statistics, the plotting setup and the CLI's common options live in
-:mod:`alpmbd.experiments.common`. The CLI (:mod:`alpmbd.cli`) only loops over
+:mod:`alpmbd.experiments.common`; a config field declared with
+:func:`alpmbd.experiments.config_args.option` is its command's option (``vehicle`` and ``sweep``
+so far), and a method's parameters are flags of every command that takes a method
+(:mod:`alpmbd.experiments.method_args`). The CLI (:mod:`alpmbd.cli`) only loops over
 :data:`EXPERIMENTS`; a new experiment is one module plus one entry here.
 """
 

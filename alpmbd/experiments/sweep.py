@@ -32,6 +32,7 @@ from typing import Any
 
 from alpmbd import io, provenance, validation
 from alpmbd.experiments import common, evaluate, pareto_plot, sweep_points, sweep_target, task_evaluation, track_sets
+from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
 from alpmbd.experiments.sweep_points import point_row  # noqa: F401  (re-exported)
 from alpmbd.experiments.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
 from alpmbd.tasks import registry, vehicle
@@ -115,7 +116,8 @@ EPISODE_SETTINGS = evaluate.EPISODE_SETTINGS
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """The sweep.
+    """The sweep (the fields declared with :func:`~alpmbd.experiments.config_args.option` are ``alpmbd sweep``'s
+    options of the same name).
 
     Attributes:
       tracks: track groups, as ``alpmbd evaluate --tracks`` (default the 50 validation tracks).
@@ -138,21 +140,23 @@ class SweepConfig:
       episodes: a non-vehicle task's episodes, >= 1.
     """
 
-    tracks: str = evaluate.VALIDATION_GROUP
-    seeds: int = 1
-    seed: int = 0
+    tracks: str = option(evaluate.VALIDATION_GROUP, "track groups as for evaluate")
+    seeds: int = option(1, "episodes per track, >= 1")
+    seed: int = option(0, "base seed, >= 0")
     policies: tuple[str, ...] = ()
-    quick: bool = False
+    quick: bool = option(False, "a tiny grid (8 points), for tests")
     num_samples: int = 100
     horizon: int = 50
     temperature: float = vehicle.TEMPERATURE
     batch: int = evaluate.DEFAULT_BATCH
     latency_calls: int = evaluate.MIN_LATENCY_CALLS
-    retime: bool = False
+    retime: bool = option(
+        False, "re-measure the latency of every finished grid point (run it with nothing else on the machine)"
+    )
     task: str = registry.VEHICLE
     task_options: tuple[tuple[str, Any], ...] = ()
     imports: tuple[str, ...] = ()
-    episodes: int = 32
+    episodes: int = option(32, "a non-vehicle task's episodes per point >= 1")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
@@ -335,20 +339,15 @@ def format_summary(payload: dict) -> str:
 def _cmd(args: argparse.Namespace) -> int:
     policies = tuple(p.strip() for p in args.policies.split(",") if p.strip()) if args.policies else ()
     config = SweepConfig(
-        tracks=args.tracks,
-        seeds=args.seeds,
-        seed=args.seed,
+        **config_kwargs(SweepConfig, args),
         policies=policies,
-        quick=args.quick,
         num_samples=args.samples,
         horizon=args.horizon,
         temperature=args.temperature,
         batch=args.batch,
-        retime=args.retime,
         task=args.task or registry.VEHICLE,
         task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
         imports=tuple(args.imports or ()),
-        episodes=args.episodes,
     )
     out = common.out_dir(args, "sweep")
     payload = run(config, out, progress=not args.quiet)
@@ -367,22 +366,13 @@ def add_subcommand(subparsers) -> None:
         "(val by default) or on a registered task's random starts (--task); writes each grid point as it "
         "finishes, the Pareto front and config.json to --out (rerun to resume).",
     )
-    p.add_argument("--tracks", default=evaluate.VALIDATION_GROUP, help="track groups as for evaluate [val]")
-    p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
-    p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
+    add_config_args(p, SweepConfig)
     p.add_argument("--policies", default=None, metavar="DIR,...", help="evaluate output or policy folders (ALP points)")
-    p.add_argument("--quick", action="store_true", help="a tiny grid (8 points), for tests")
-    p.add_argument(
-        "--retime",
-        action="store_true",
-        help="re-measure the latency of every finished grid point (run it with nothing else on the machine)",
-    )
     common.add_task_args(
         p,
         "a non-vehicle task runs every point on --episodes starts of its own random_start [vehicle]",
         "repeatable",
     )
-    p.add_argument("--episodes", type=int, default=32, help="a non-vehicle task's episodes per point >= 1 [32]")
     evaluate.add_sampler_args(p)
     common.add_run_args(p, "sweep")
     p.set_defaults(func=_cmd)

@@ -20,6 +20,7 @@ import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
 from alpmbd.experiments import common, method_args
+from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
 from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
 from alpmbd.tasks.vehicle import tracks as tracks_lib
@@ -35,7 +36,8 @@ every other one is in ``params``."""
 
 @dataclasses.dataclass(frozen=True)
 class VehicleRunConfig:
-    """One fixed-schedule vehicle experiment.
+    """One fixed-schedule vehicle experiment (the fields declared with
+    :func:`~alpmbd.experiments.config_args.option` are ``alpmbd vehicle``'s options).
 
     Attributes:
       method: a registered method (:func:`alpmbd.methods.method_names`: ``vp``, ``lp``,
@@ -55,16 +57,16 @@ class VehicleRunConfig:
       imports: modules or ``.py`` files imported first (where outside methods register themselves).
     """
 
-    method: str = "lp"
-    track: str = "s"
-    T: int = 17
+    method: str = option("lp", "fixed-schedule method", choices=methods.method_names)
+    track: str = option("s", "s, oval, eight, gen-<seed> or FILE.json")
+    T: int = option(17, "noise levels per solve, >= 2")
     sigma_max: float = schedules.DEFAULT_SIGMA_MAX
     beta0: float = schedules.DEFAULT_BETA0
     beta1: float = schedules.DEFAULT_BETA1
     sigma: float = methods.DEFAULT_BASELINE_SIGMA
-    seeds: int = 5
-    num_samples: int = 100
-    horizon: int = 50
+    seeds: int = option(5, "episodes, >= 1")
+    num_samples: int = option(100, "samples per level N >= 1", flag="--samples")
+    horizon: int = option(50, "planning horizon H >= 1")
     temperature: float = vehicle.TEMPERATURE
     seed: int = 0
     params: tuple[tuple[str, float], ...] = ()
@@ -297,13 +299,8 @@ def _cmd(args: argparse.Namespace) -> int:
     method_args.check_params(given, [args.method])
     fields, params = method_args.split_params(given, PARAM_FIELDS)
     config = VehicleRunConfig(
-        method=args.method,
-        track=args.track,
-        T=args.T,
+        **config_kwargs(VehicleRunConfig, args),
         **fields,
-        seeds=args.seeds,
-        num_samples=args.samples,
-        horizon=args.horizon,
         params=params,
         imports=tuple(args.imports or ()),
     )
@@ -323,13 +320,8 @@ def add_subcommand(subparsers) -> None:
         description="Run receding-horizon vehicle tracking with one fixed-schedule method over several seeds; "
         "writes vehicle.json, vehicle.png, vehicle.gif and config.json to --out.",
     )
-    p.add_argument("--method", default="lp", choices=methods.method_names(), help="fixed-schedule method [lp]")
-    p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
-    p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
+    add_config_args(p, VehicleRunConfig)
     method_args.add_method_args(p)
-    p.add_argument("--seeds", type=int, default=5, help="episodes, >= 1 [5]")
-    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
-    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
     common.add_import_arg(p, "outside methods call register_method")
     common.add_run_args(p, "vehicle")
     p.set_defaults(func=_cmd)
