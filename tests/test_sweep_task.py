@@ -1,6 +1,6 @@
 """``alpmbd sweep --task NAME``: the fixed-schedule grid on a registered non-vehicle task (its random starts, as
 ``alpmbd evaluate --task`` runs them), resumable point by point, for a built-in task and for one a plugin registers;
-vehicle-only options are refused in one sentence."""
+a policy trained on the task is a candidate; vehicle-only options are refused in one sentence."""
 
 from __future__ import annotations
 
@@ -83,12 +83,42 @@ def test_a_sweep_on_a_plugin_task(tmp_path):
     assert "| - | - | - |" in (out / "pareto.md").read_text()
 
 
+def test_a_policy_trained_on_the_task_is_a_candidate_of_its_sweep(tmp_path, capsys):
+    policy = tmp_path / "gate-policy"
+    argv = ["train", "--task", "point-gate", "--task-option", "max_steps=6", "--envs", "2", "--rollout", "4"]
+    assert cli.main([*argv, "--steps", "16", "--quiet", "--out", str(policy)]) == 0
+    out = tmp_path / "sweep"
+    assert cli.main(["sweep", *GATE, "--quick", "--policies", str(policy), *SIZES, "--out", str(out)]) == 0
+    payload = _json(out / "sweep.json")
+    row = payload["points"][-1]
+    assert (row["name"], row["kind"], row["method"]) == ("alp0-gate-policy", "alp", "ALP-MBD")
+    (check,) = payload["target"]["policies"]
+    assert check["name"] == "alp0-gate-policy" and len(check["all_compared"]) == len(payload["points"]) - 1
+    assert check["collides_no_more"] is None and check["collision_rate"] is None  # point-gate: no collision metric
+    assert "## The target: ALP against every fixed schedule" in (out / "pareto.md").read_text()
+    # the candidate's episodes are those alpmbd evaluate --task --policy gives
+    argv = ["evaluate", *GATE, "--policy", str(policy), *SIZES, "--out", str(tmp_path / "e")]
+    assert cli.main(argv) == 0
+    alone = [e["reward"] for e in _json(tmp_path / "e" / "episodes.json")["episodes"]]
+    assert [e["reward"] for e in _json(out / "points" / "alp0-gate-policy.json")["episodes"]] == alone
+
+    capsys.readouterr()
+    other = ["sweep", "--task", "point-gate", "--episodes", "3", "--quick", "--policies", str(policy), *SIZES]
+    assert cli.main([*other, "--out", str(tmp_path / "x")]) == 2  # the policy's max_steps 6 is not the sweep's
+    err = capsys.readouterr().err
+    assert "records the task options {'max_steps': 6}, which change the sweep's task" in err
+    assert err.count("\n") == 1 and not (tmp_path / "x").exists()
+    evaluated = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / "e"), *SIZES]
+    assert cli.main([*evaluated, "--out", str(tmp_path / "x")]) == 2  # an evaluate folder: not on a task
+    assert "evaluates policy folders only" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
         ([*GATE, "--tracks", "s"], "--tracks applies to the vehicle task, not to task 'point-gate'."),
         ([*GATE, "--seeds", "2"], "--seeds applies to the vehicle task, not to task 'point-gate'."),
-        ([*GATE, "--policies", "somewhere"], "--policies applies to the vehicle task"),
+        ([*GATE, "--policies", "somewhere"], "--policies entry somewhere is no policy folder (policy.json)"),
         ([*GATE, "--retime"], "--retime applies to the vehicle task"),
         (["--task-option", "max_steps=3"], "--task-option applies to a non-vehicle --task"),
         (["--task", "point-gate", "--task-option", "wings=2"], "task 'point-gate' has no option 'wings'"),

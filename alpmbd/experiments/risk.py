@@ -97,8 +97,8 @@ def compare(a: Sequence[dict], b: Sequence[dict], level: float = 0.95, by_track:
     }
     samples, unit = units(diffs, by_track)
     worst_key = min(diffs, key=lambda k: diffs[k]) if diffs else None
-    a_col = {k for k in shared if ea[k]["collision_steps"] > 0}
-    b_col = {k for k in shared if eb[k]["collision_steps"] > 0}
+    a_col = {k for k in shared if (ea[k]["collision_steps"] or 0) > 0}  # None: a task without collisions
+    b_col = {k for k in shared if (eb[k]["collision_steps"] or 0) > 0}
     return {
         "difference": common.t_interval(samples, level),
         "unit": unit,

@@ -133,8 +133,9 @@ class SweepConfig:
         shared it (its per-point timings are then not measurements).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`): ``vehicle`` (default) runs on
         ``tracks``; another task on ``episodes`` starts of its own ``random_start``, as ``alpmbd evaluate
-        --task`` (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds``, ``policies``
-        and ``retime`` do not apply and no latency is measured (its points are on the ``T`` front only).
+        --task`` (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds`` and ``retime`` do
+        not apply, ``policies`` are policy folders trained on that task, and no latency is measured (its
+        points are on the ``T`` front only).
       task_options: ``(KEY, value)`` options of a non-vehicle task.
       imports: modules or ``.py`` files imported first (where outside tasks register themselves).
       episodes: a non-vehicle task's episodes, >= 1.
@@ -170,7 +171,6 @@ class SweepConfig:
             vehicle_only = {
                 "--tracks": self.tracks != evaluate.VALIDATION_GROUP,
                 "--seeds": self.seeds != 1,
-                "--policies": bool(self.policies),
                 "--retime": self.retime,
             }
             used = [flag for flag, on in vehicle_only.items() if on]
@@ -223,31 +223,6 @@ def _check_resume(config: SweepConfig, out: Path) -> None:
             )
 
 
-def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
-    """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now)."""
-    path = Path(folder)
-    if (path / "summary.json").is_file() and (path / "config.json").is_file():
-        summary = evaluate.read_evaluation(path, dataclasses.asdict(config), "the sweep")
-        return {
-            "kind": "evaluated",
-            "path": provenance.portable_path(path),
-            "payload": summary,
-            "name": f"alp{index}-{path.name}",
-        }
-    if (path / "policy.json").is_file():
-        scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
-        return {
-            "kind": "policy",
-            "path": provenance.portable_path(path),
-            "scheduler": scheduler,
-            "name": f"alp{index}-{path.name}",
-        }
-    raise validation.InputError(
-        f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json) nor a policy folder "
-        "(policy.json)."
-    )
-
-
 # -- the sweep ------------------------------------------------------------------------------------------
 def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     """Evaluate every grid point not already in ``out/points`` and the ALP points; write the sweep's files.
@@ -271,7 +246,7 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
             return sweep_points.evaluate_task_point(config, task, name, scheduler, revision)
 
     _check_resume(config, out)
-    entries = [_policy_entry(config, p, i) for i, p in enumerate(config.policies)]
+    entries = [sweep_points.policy_entry(config, p, i) for i, p in enumerate(config.policies)]
     points = grid_points(config.grid)
     schedulers = [
         evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature) for p in points

@@ -1,18 +1,67 @@
-"""One point of ``alpmbd sweep``: its evaluation (on the vehicle's track set, or on a registered task's
-random starts through :mod:`alpmbd.experiments.task_evaluation`), its file, its ``sweep.json`` row and the
-re-measurement of its latency."""
+"""One point of ``alpmbd sweep``: what a ``--policies`` entry is, a point's evaluation (on the vehicle's track set,
+or on a registered task's random starts through :mod:`alpmbd.experiments.task_evaluation`), its file, its
+``sweep.json`` row and the re-measurement of its latency."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
 import jax
 
-from alpmbd import io, mpc
+from alpmbd import io, mpc, provenance, validation
 from alpmbd.experiments import evaluate, task_evaluation
-from alpmbd.tasks import vehicle
+from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
+
+
+def policy_entry(config, folder: str, index: int) -> dict:
+    """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now).
+
+    On a non-vehicle ``config.task`` only a policy folder trained on it, whose recorded task options give
+    the sweep's task, is a candidate."""
+    path = Path(folder)
+    if config.task != registry.VEHICLE:
+        if not (path / "policy.json").is_file():
+            raise validation.InputError(
+                f"--policies entry {path} is no policy folder (policy.json); on task {config.task!r} the sweep "
+                "evaluates policy folders only."
+            )
+        scheduler = task_evaluation.load_task_policy(path, config.task, config.num_samples, config.temperature)
+        given, recorded = dict(config.task_options), scheduler.meta.get("task_options") or {}
+        task_evaluation.build_task(config.task, given, scheduler)  # the policy reads the task's observation
+        if registry.task_options(config.task, recorded | given) != registry.task_options(config.task, given):
+            raise validation.InputError(
+                f"the policy in {path} records the task options {recorded}, which change the sweep's task; give "
+                "them with --task-option so that every point runs the same task."
+            )
+        return {
+            "kind": "policy",
+            "path": provenance.portable_path(path),
+            "scheduler": scheduler,
+            "name": f"alp{index}-{path.name}",
+        }
+    if (path / "summary.json").is_file() and (path / "config.json").is_file():
+        summary = evaluate.read_evaluation(path, dataclasses.asdict(config), "the sweep")
+        return {
+            "kind": "evaluated",
+            "path": provenance.portable_path(path),
+            "payload": summary,
+            "name": f"alp{index}-{path.name}",
+        }
+    if (path / "policy.json").is_file():
+        scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
+        return {
+            "kind": "policy",
+            "path": provenance.portable_path(path),
+            "scheduler": scheduler,
+            "name": f"alp{index}-{path.name}",
+        }
+    raise validation.InputError(
+        f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json) nor a policy folder "
+        "(policy.json)."
+    )
 
 
 def read_point(path: Path, name: str) -> dict | None:

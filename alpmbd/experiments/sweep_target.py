@@ -109,8 +109,8 @@ def target_check(fixed: Sequence[dict], alp: Sequence[dict]) -> dict:
                 "risk": risk.episode_risk(a["episodes"]),
                 "collides_where_fixed_does_not": sum(c["a_collides_only"] for c in compared),
                 "no_collision_where_fixed_does_not": all(c["a_collides_only"] == 0 for c in compared),
-                "collides_no_more": s["collision_rate"] <= best["summary"]["collision_rate"],
-                "collides_no_more_than_any": s["collision_rate"] <= lowest,
+                "collides_no_more": _at_most(s["collision_rate"], best["summary"]["collision_rate"]),
+                "collides_no_more_than_any": _at_most(s["collision_rate"], lowest),
                 "reward_not_below": all(d["mean"] >= 0 for d in diffs),
                 "target_met": all(d["mean"] >= 0 for d in diffs) and all(c["a_collides_only"] == 0 for c in compared),
                 "reward_above_with_ci": all(d["low"] is not None and d["low"] > 0 for d in diffs),
@@ -140,8 +140,8 @@ def to_markdown(check: dict) -> str:
         "## The target: ALP against every fixed schedule with as much compute",
         "",
         f"Best fixed schedule by mean reward: {best['name']} (reward {best['reward']['mean']:.2f}, mean T "
-        f"{best['mean_T']:.2f}, collision rate {best['collision_rate']:.3f}); lowest fixed collision rate "
-        f"{check['lowest_collision_rate']:.3f}.",
+        f"{best['mean_T']:.2f}, collision rate {_rate(best['collision_rate'])}); lowest fixed collision rate "
+        f"{_rate(check['lowest_collision_rate'])}.",
         "",
         "| ALP point | mean T | reward | worst episode | mean of worst 10% | collision rate "
         "| fixed points with mean T >= ALP's | episodes where ALP collides and such a point does not "
@@ -158,7 +158,7 @@ def to_markdown(check: dict) -> str:
         own = p.get("risk") or {}
         lines.append(
             f"| {p['name']} | {p['mean_T']:.2f} | {p['reward']['mean']:.2f} | {_num(own.get('worst'))} | "
-            f"{_num(own.get('tail_mean'))} | {p['collision_rate']:.3f} | {len(p['compared'])} | "
+            f"{_num(own.get('tail_mean'))} | {_rate(p['collision_rate'])} | {len(p['compared'])} | "
             f"{p.get('collides_where_fixed_does_not', '-')} | {worst_text} | "
             f"{'yes' if p['reward_not_below'] else 'no'} | {'yes' if p['reward_above_with_ci'] else 'no'} |"
         )
@@ -213,3 +213,13 @@ def to_markdown(check: dict) -> str:
 
 def _num(x: float | None) -> str:
     return "-" if x is None else f"{x:.2f}"
+
+
+def _rate(x: float | None) -> str:
+    """A collision rate to 3 decimals; ``-`` for a task without a collision metric."""
+    return "-" if x is None else f"{x:.3f}"
+
+
+def _at_most(a: float | None, b: float | None) -> bool | None:
+    """``a <= b``; None when either is None (a task without a collision metric)."""
+    return None if a is None or b is None else a <= b
