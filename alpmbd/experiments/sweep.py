@@ -6,7 +6,10 @@ seeds and keys): LP-MBD at every ``sigma_max`` of :data:`LP_SIGMAS` and ``T`` of
 :data:`LP_TS`, VP-MBD (default betas) at every ``T`` of :data:`VP_TS`, MPPI and CEM at
 ``T = 17`` (``--quick``: the tiny :data:`QUICK_GRID`, for tests). ``--policies`` adds ALP
 points: ``alpmbd evaluate`` output folders (read, they must be on the same episodes) or
-policy folders (evaluated here).
+policy folders (evaluated here). ``--task NAME`` (with ``--task-option``, ``--import``) runs the
+same grid on a registered non-vehicle task instead, every point on the same ``--episodes``
+random starts and keys (:mod:`alpmbd.experiments.task_evaluation`, as ``alpmbd evaluate --task``);
+there no latency is measured, so its points are on the ``T`` front only.
 
 Each point's result goes to the book ``points.jsonl`` (:mod:`alpmbd.records`, one record
 per point) as soon as it is done; running again with the same ``--out`` skips the points
@@ -26,15 +29,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 from pathlib import Path
+from typing import Any
 
-import jax
-
-from alpmbd import io, mpc, provenance, records, validation
-from alpmbd.experiments import common, evaluate, pareto_plot, sweep_target, track_sets
+from alpmbd import io, provenance, validation
+from alpmbd.experiments import common, evaluate, pareto_plot, sweep_points, sweep_target, task_evaluation, track_sets
+from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
+from alpmbd.experiments.sweep_points import POINTS_BOOK, point_row  # noqa: F401  (re-exported)
 from alpmbd.experiments.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
-from alpmbd.tasks import vehicle
-from alpmbd.tasks.vehicle import track_files
+from alpmbd.tasks import registry, vehicle
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
 """LP-MBD's ``sigma_max`` values of the grid."""
@@ -91,8 +95,23 @@ def grid_points(grid: Grid) -> tuple[GridPoint, ...]:
     return tuple(points)
 
 
-COMPARED = ("tracks", "seeds", "seed", "quick", "num_samples", "horizon", "temperature", "batch", "latency_calls")
-"""Settings a resumed folder must share with the run (every one but ``policies`` and ``retime``)."""
+COMPARED = (
+    "tracks",
+    "seeds",
+    "seed",
+    "quick",
+    "num_samples",
+    "horizon",
+    "temperature",
+    "batch",
+    "latency_calls",
+    "task",
+    "task_options",
+    "episodes",
+)
+"""Settings a resumed folder must share with the run (every one but ``policies``, ``retime`` and ``imports``)."""
+ADDED = {"task": registry.VEHICLE, "task_options": [], "episodes": 32}
+"""Settings a sweep's ``config.json`` holds since ``--task``: a folder written before holds the vehicle's."""
 
 EPISODE_SETTINGS = evaluate.EPISODE_SETTINGS
 """Settings an ``alpmbd evaluate`` folder given to ``--policies`` must share with the sweep."""
@@ -100,7 +119,8 @@ EPISODE_SETTINGS = evaluate.EPISODE_SETTINGS
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """The sweep.
+    """The sweep (the fields declared with :func:`~alpmbd.experiments.config_args.option` are ``alpmbd sweep``'s
+    options of the same name).
 
     Attributes:
       tracks: track groups, as ``alpmbd evaluate --tracks`` (default the 50 validation tracks).
@@ -114,22 +134,57 @@ class SweepConfig:
       retime: re-measure the latency of every finished grid point (and nothing else) before
         writing the outputs: run it with nothing else on the machine, after a sweep that
         shared it (its per-point timings are then not measurements).
+      task: a registered schedulable task (:mod:`alpmbd.tasks.registry`): ``vehicle`` (default) runs on
+        ``tracks``; another task on ``episodes`` starts of its own ``random_start``, as ``alpmbd evaluate
+        --task`` (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds`` and ``retime`` do
+        not apply, ``policies`` are policy folders trained on that task, and no latency is measured (its
+        points are on the ``T`` front only).
+      task_options: ``(KEY, value)`` options of a non-vehicle task.
+      imports: modules or ``.py`` files imported first (where outside tasks register themselves).
+      episodes: a non-vehicle task's episodes, >= 1.
     """
 
-    tracks: str = evaluate.VALIDATION_GROUP
-    seeds: int = 1
-    seed: int = 0
+    tracks: str = option(evaluate.VALIDATION_GROUP, "track groups as for evaluate")
+    seeds: int = option(1, "episodes per track, >= 1")
+    seed: int = option(0, "base seed, >= 0")
     policies: tuple[str, ...] = ()
-    quick: bool = False
+    quick: bool = option(False, "a tiny grid (8 points), for tests")
     num_samples: int = 100
     horizon: int = 50
     temperature: float = vehicle.TEMPERATURE
     batch: int = evaluate.DEFAULT_BATCH
     latency_calls: int = evaluate.MIN_LATENCY_CALLS
-    retime: bool = False
+    retime: bool = option(
+        False, "re-measure the latency of every finished grid point (run it with nothing else on the machine)"
+    )
+    task: str = registry.VEHICLE
+    task_options: tuple[tuple[str, Any], ...] = ()
+    imports: tuple[str, ...] = ()
+    episodes: int = option(32, "a non-vehicle task's episodes per point >= 1")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
+        object.__setattr__(self, "task_options", tuple((str(k), v) for k, v in dict(self.task_options).items()))
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        registry.get_task(self.task)
+        validation.check_int_at_least("episodes", self.episodes, 1)
+        if self.task != registry.VEHICLE:
+            vehicle_only = {
+                "--tracks": self.tracks != evaluate.VALIDATION_GROUP,
+                "--seeds": self.seeds != 1,
+                "--retime": self.retime,
+            }
+            used = [flag for flag, on in vehicle_only.items() if on]
+            if used:
+                raise validation.InputError(f"{used[0]} applies to the vehicle task, not to task {self.task!r}.")
+            registry.task_options(self.task, dict(self.task_options))  # checks the options
+        elif self.task_options:
+            raise validation.InputError(
+                f"--task-option applies to a non-vehicle --task; the vehicle runs on --tracks, got "
+                f"{[k for k, _ in self.task_options]}."
+            )
         evaluate.parse_tracks(self.tracks)
         validation.check_int_at_least("seeds", self.seeds, 1)
         validation.check_int_at_least("seed", self.seed, 0)
@@ -161,133 +216,17 @@ def _check_resume(config: SweepConfig, out: Path) -> None:
         old = io.read_json(path)
     except (OSError, ValueError):
         raise validation.InputError(f"{path} exists but is not readable JSON; use another --out.") from None
-    new = dataclasses.asdict(config)
+    new = json.loads(json.dumps(dataclasses.asdict(config)))  # as config.json holds it (tuples as lists)
     for key in COMPARED:
-        if not isinstance(old, dict) or old.get(key) != new[key]:
-            there = old.get(key) if isinstance(old, dict) else None
+        if not isinstance(old, dict) or old.get(key, ADDED.get(key)) != new[key]:
+            there = old.get(key, ADDED.get(key)) if isinstance(old, dict) else None
             raise validation.InputError(
                 f"{out} holds a sweep with {key}={there!r}, this run has {key}={new[key]!r}; "
                 "use the same settings to resume or another --out."
             )
 
 
-def _policy_entry(config: SweepConfig, folder: str, index: int) -> dict:
-    """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now)."""
-    if records.has_run(folder, ("summary", "config")):
-        summary = evaluate.read_evaluation(folder, dataclasses.asdict(config), "the sweep")
-        book, record = records.split_ref(folder)
-        shown = provenance.portable_path(book) + (f"{records.REF_SEPARATOR}{record}" if record else "")
-        return {
-            "kind": "evaluated",
-            "path": shown,
-            "payload": summary,
-            "name": f"alp{index}-{records.run_name(folder)}",
-        }
-    path = Path(folder)
-    if (path / "policy.json").is_file():
-        scheduler = evaluate.policy_scheduler(path, config.num_samples, config.temperature)
-        return {
-            "kind": "policy",
-            "path": provenance.portable_path(path),
-            "scheduler": scheduler,
-            "name": f"alp{index}-{path.name}",
-        }
-    raise validation.InputError(
-        f"--policies entry {path} is neither an alpmbd evaluate folder (summary.json), a packed one "
-        "(BOOK.jsonl#NAME) nor a policy folder (policy.json)."
-    )
-
-
 # -- the sweep ------------------------------------------------------------------------------------------
-POINTS_BOOK = "points.jsonl"
-"""The book (:mod:`alpmbd.records`) of a sweep's finished points, one record per point, under ``--out``."""
-
-
-def _point_of(payload: object, name: str) -> dict | None:
-    return payload if isinstance(payload, dict) and payload.get("name") == name and "summary" in payload else None
-
-
-def _read_point(out: Path, name: str) -> dict | None:
-    """A finished point's payload, or None when it is missing or not one (then it is redone).
-
-    Read from the folder's book, else from the per-point file ``points/<name>.json`` of
-    folders written before the book.
-    """
-    found = _point_of(records.read_book(out / POINTS_BOOK).get(name), name)
-    if found is not None:
-        return found
-    path = out / "points" / f"{name}.json"
-    if not path.is_file():
-        return None
-    try:
-        return _point_of(io.read_json(path), name)
-    except (OSError, ValueError):
-        return None
-
-
-def _write_point(out: Path, payload: dict) -> None:
-    """Put a finished point into the folder's book (atomically, at once)."""
-    records.put_record(out / POINTS_BOOK, payload["name"], payload)
-
-
-def _evaluate_point(config: SweepConfig, name: str, scheduler, track_list, groups, revision: dict) -> dict:
-    result = evaluate.evaluate_episodes(
-        track_list,
-        scheduler,
-        groups=groups,
-        seeds=config.seeds,
-        seed=config.seed,
-        horizon=config.horizon,
-        batch=config.batch,
-        latency_calls=config.latency_calls,
-    )
-    payload = evaluate.summary_payload(scheduler, result)
-    return {"name": name, **payload, "code_revision": revision, "episodes": result["episodes"]}
-
-
-def point_row(payload: dict, kind: str) -> dict:
-    """``sweep.json``'s entry of a point: its identity, summary and latency table (no per-episode records)."""
-    s = payload["scheduler"]
-    return {
-        "name": payload["name"],
-        "kind": kind,
-        "method": payload["method"],
-        "scheduler": s,
-        "summary": payload["summary"],
-        "groups": payload.get("groups", {}),
-        "latency_ms": payload["latency_ms"],
-        "wall_s": payload["wall_s"],
-    }
-
-
-def _retime(config: SweepConfig, out: Path, points, schedulers, track_list, progress: bool) -> None:
-    """Re-measure every finished grid point's latency; rewrite its ``ms_per_step`` (episodes and summary)."""
-    import time
-
-    from tqdm import tqdm
-
-    stacked = track_files.stack_tracks(track_list)  # the padding evaluate_episodes timed with
-    first = jax.tree_util.tree_map(lambda x: x[0], stacked)
-    task = vehicle.make_task(track_list[0])
-    for point, scheduler in tqdm(
-        list(zip(points, schedulers, strict=True)), desc="retime", disable=not progress, unit="point"
-    ):
-        payload = _read_point(out, point.name)
-        if payload is None:
-            continue
-        mpc_config = mpc.MPCConfig(horizon=config.horizon, sampler=scheduler.method.config)
-        table = evaluate.fixed_latency(task, scheduler, mpc_config, first, config.latency_calls, config.seed)
-        ms = table[scheduler.T]["median_ms"]
-        for episode in payload["episodes"]:
-            episode["ms_per_step"] = ms
-        payload["latency_ms"] = {str(T): row for T, row in table.items()}
-        payload["summary"]["mean_ms_per_step"] = ms
-        for group in payload.get("groups", {}).values():
-            group["mean_ms_per_step"] = ms
-        payload["retimed"] = time.strftime("%Y-%m-%dT%H:%M:%S")
-        _write_point(out, payload)
-
-
 def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     """Evaluate every grid point not already in ``out``'s book of points and the ALP points; write the sweep's files.
 
@@ -297,9 +236,20 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     from tqdm import tqdm
 
     out = Path(out)
-    track_list, groups = evaluate.resolve_tracks(config.tracks)
+    if config.task == registry.VEHICLE:
+        track_list, groups = evaluate.resolve_tracks(config.tracks)
+
+        def evaluate_point(name, scheduler, revision):
+            return sweep_points.evaluate_point(config, name, scheduler, track_list, groups, revision)
+    else:
+        task = task_evaluation.build_task(config.task, dict(config.task_options), None)
+        groups = []
+
+        def evaluate_point(name, scheduler, revision):
+            return sweep_points.evaluate_task_point(config, task, name, scheduler, revision)
+
     _check_resume(config, out)
-    entries = [_policy_entry(config, p, i) for i, p in enumerate(config.policies)]
+    entries = [sweep_points.policy_entry(config, p, i) for i, p in enumerate(config.policies)]
     points = grid_points(config.grid)
     schedulers = [
         evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature) for p in points
@@ -310,16 +260,16 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     todo = [(p.name, s) for p, s in zip(points, schedulers, strict=True)]
     todo += [(e["name"], e["scheduler"]) for e in entries if e["kind"] == "policy"]
     if config.retime:
-        _retime(config, out, points, schedulers, track_list, progress)
+        sweep_points.retime(config, out, points, schedulers, track_list, progress)
     done: dict[str, dict] = {}
     skipped = 0
     with tqdm(total=len(todo), desc="sweep", disable=not progress, unit="point") as bar:
         for name, scheduler in todo:
-            payload = _read_point(out, name)
+            payload = sweep_points.read_point(out, name)
             if payload is None:
                 bar.set_postfix_str(name)
-                payload = _evaluate_point(config, name, scheduler, track_list, groups, revision)
-                _write_point(out, payload)
+                payload = evaluate_point(name, scheduler, revision)
+                sweep_points.write_point(out, payload)
             else:
                 skipped += 1
             done[name] = payload
@@ -366,16 +316,15 @@ def format_summary(payload: dict) -> str:
 def _cmd(args: argparse.Namespace) -> int:
     policies = tuple(p.strip() for p in args.policies.split(",") if p.strip()) if args.policies else ()
     config = SweepConfig(
-        tracks=args.tracks,
-        seeds=args.seeds,
-        seed=args.seed,
+        **config_kwargs(SweepConfig, args),
         policies=policies,
-        quick=args.quick,
         num_samples=args.samples,
         horizon=args.horizon,
         temperature=args.temperature,
         batch=args.batch,
-        retime=args.retime,
+        task=args.task or registry.VEHICLE,
+        task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
+        imports=tuple(args.imports or ()),
     )
     out = common.out_dir(args, "sweep")
     payload = run(config, out, progress=not args.quiet)
@@ -385,23 +334,21 @@ def _cmd(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, sizes, ``--quiet``, ``--out``)."""
+    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, ``--task``, sizes, ``--quiet``,
+    ``--out``)."""
     p = subparsers.add_parser(
         "sweep",
         help="the LP/VP/MPPI/CEM schedule grid on a track set (val by default) and its Pareto front",
         description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on a track set "
-        "(val by default); writes each grid point as it finishes, the Pareto front and config.json to --out "
-        "(rerun to resume).",
+        "(val by default) or on a registered task's random starts (--task); writes each grid point as it "
+        "finishes, the Pareto front and config.json to --out (rerun to resume).",
     )
-    p.add_argument("--tracks", default=evaluate.VALIDATION_GROUP, help="track groups as for evaluate [val]")
-    p.add_argument("--seeds", type=int, default=1, help="episodes per track, >= 1 [1]")
-    p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
+    add_config_args(p, SweepConfig)
     p.add_argument("--policies", default=None, metavar="DIR,...", help="evaluate output or policy folders (ALP points)")
-    p.add_argument("--quick", action="store_true", help="a tiny grid (8 points), for tests")
-    p.add_argument(
-        "--retime",
-        action="store_true",
-        help="re-measure the latency of every finished grid point (run it with nothing else on the machine)",
+    common.add_task_args(
+        p,
+        "a non-vehicle task runs every point on --episodes starts of its own random_start [vehicle]",
+        "repeatable",
     )
     evaluate.add_sampler_args(p)
     common.add_run_args(p, "sweep")

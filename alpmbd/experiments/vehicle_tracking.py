@@ -19,8 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
-from alpmbd.experiments import common
-from alpmbd.tasks import vehicle
+from alpmbd.experiments import common, method_args
+from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
+from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
 from alpmbd.tasks.vehicle import tracks as tracks_lib
 
@@ -28,9 +29,15 @@ T_LIMIT = 2**31 - 1
 """Largest ``T`` (the sampler carries it as an int32)."""
 
 
+PARAM_FIELDS = ("sigma_max", "beta0", "beta1", "sigma")
+"""Method parameters :class:`VehicleRunConfig` keeps as fields of their own (as its ``config.json`` records them);
+every other one is in ``params``."""
+
+
 @dataclasses.dataclass(frozen=True)
 class VehicleRunConfig:
-    """One fixed-schedule vehicle experiment.
+    """One fixed-schedule vehicle experiment (the fields declared with
+    :func:`~alpmbd.experiments.config_args.option` are ``alpmbd vehicle``'s options).
 
     Attributes:
       method: a registered method (:func:`alpmbd.methods.method_names`: ``vp``, ``lp``,
@@ -40,28 +47,38 @@ class VehicleRunConfig:
       sigma_max: LP-MBD's top std.
       beta0, beta1: VP-MBD's schedule.
       sigma: constant std of MPPI and CEM.
+      params: the method's other parameters, ``(name, value)`` pairs or a mapping (e.g. CEM's
+        ``elite_fraction`` or a parameter of a method registered outside); each must be one of the method's.
       seeds: episodes, >= 1.
       num_samples: ``N``.
       horizon: ``H``.
       temperature: weighting temperature (normalized softmax).
       seed: base PRNG seed; episode ``i`` uses ``key(seed + i)``.
+      imports: modules or ``.py`` files imported first (where outside methods register themselves).
     """
 
-    method: str = "lp"
-    track: str = "s"
-    T: int = 17
+    method: str = option("lp", "fixed-schedule method", choices=methods.method_names)
+    track: str = option("s", "s, oval, eight, gen-<seed> or FILE.json")
+    T: int = option(17, "noise levels per solve, >= 2")
     sigma_max: float = schedules.DEFAULT_SIGMA_MAX
     beta0: float = schedules.DEFAULT_BETA0
     beta1: float = schedules.DEFAULT_BETA1
     sigma: float = methods.DEFAULT_BASELINE_SIGMA
-    seeds: int = 5
-    num_samples: int = 100
-    horizon: int = 50
+    seeds: int = option(5, "episodes, >= 1")
+    num_samples: int = option(100, "samples per level N >= 1", flag="--samples")
+    horizon: int = option(50, "planning horizon H >= 1")
     temperature: float = vehicle.TEMPERATURE
     seed: int = 0
+    params: tuple[tuple[str, float], ...] = ()
+    imports: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        for target in self.imports:
+            registry.import_plugin(target)
+        object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_FIELDS))
         validation.check_choice("method", self.method, methods.method_names())
+        method_args.check_params(dict(self.params), [self.method])
         track_files.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
         validation.check_int_at_least("T", self.T, 2)
         if self.T > T_LIMIT:
@@ -72,7 +89,7 @@ class VehicleRunConfig:
     def make_method(self) -> methods.Method:
         """The sampler method this config names, built through the method registry."""
         spec = methods.get_spec(self.method)
-        params = spec.pick_params(dataclasses.asdict(self))
+        params = spec.pick_params({name: getattr(self, name) for name in PARAM_FIELDS} | dict(self.params))
         return spec.build(params, num_samples=self.num_samples, temperature=self.temperature)
 
 
@@ -278,17 +295,14 @@ def format_summary(payload: dict) -> str:
 
 
 def _cmd(args: argparse.Namespace) -> int:
+    given = method_args.given_params(args)
+    method_args.check_params(given, [args.method])
+    fields, params = method_args.split_params(given, PARAM_FIELDS)
     config = VehicleRunConfig(
-        method=args.method,
-        track=args.track,
-        T=args.T,
-        sigma_max=args.sigma_max,
-        beta0=args.beta0,
-        beta1=args.beta1,
-        sigma=args.sigma,
-        seeds=args.seeds,
-        num_samples=args.samples,
-        horizon=args.horizon,
+        **config_kwargs(VehicleRunConfig, args),
+        **fields,
+        params=params,
+        imports=tuple(args.imports or ()),
     )
     out = common.out_dir(args, "vehicle")
     payload = run(config, out, progress=not args.quiet)
@@ -298,22 +312,16 @@ def _cmd(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd vehicle`` (method, track, schedule parameters, seeds, sizes, ``--quiet``, ``--out``)."""
+    """Register ``alpmbd vehicle`` (method, track, the method parameters' flags of
+    :func:`alpmbd.experiments.method_args.add_method_args`, seeds, sizes, ``--import``, ``--quiet``, ``--out``)."""
     p = subparsers.add_parser(
         "vehicle",
         help="receding-horizon vehicle tracking with a fixed-schedule method",
         description="Run receding-horizon vehicle tracking with one fixed-schedule method over several seeds; "
         "writes vehicle.json, vehicle.png, vehicle.gif and config.json to --out.",
     )
-    p.add_argument("--method", default="lp", choices=methods.method_names(), help="fixed-schedule method [lp]")
-    p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
-    p.add_argument("--T", type=int, default=17, help="noise levels per solve, >= 2 [17]")
-    p.add_argument("--sigma-max", type=float, default=schedules.DEFAULT_SIGMA_MAX, help="LP top std > 0 [1.8]")
-    p.add_argument("--beta0", type=float, default=schedules.DEFAULT_BETA0, help="VP first beta [1e-4]")
-    p.add_argument("--beta1", type=float, default=schedules.DEFAULT_BETA1, help="VP last beta [1e-2]")
-    p.add_argument("--sigma", type=float, default=0.3, help="MPPI/CEM constant std > 0 [0.3]")
-    p.add_argument("--seeds", type=int, default=5, help="episodes, >= 1 [5]")
-    p.add_argument("--samples", type=int, default=100, help="samples per level N >= 1 [100]")
-    p.add_argument("--horizon", type=int, default=50, help="planning horizon H >= 1 [50]")
+    add_config_args(p, VehicleRunConfig)
+    method_args.add_method_args(p)
+    common.add_import_arg(p, "outside methods call register_method")
     common.add_run_args(p, "vehicle")
     p.set_defaults(func=_cmd)
