@@ -1,7 +1,7 @@
 """Benchmark: the cost of the safety guard and of the oracle, against a plain control step in the same process.
 
 Prints one JSON object with, for the vehicle task (``N = 100``, ``H = 50``, the shipped
-``alp-tracks`` policy, the guard of ``alpmbd.experiments.batched_episodes`` defaults unless
+``alp-tracks`` policy, the guard of ``alpmbd.evaluation.batched_episodes`` defaults unless
 given):
 
 * ``alp_step``: one ALP-MBD control step without and with the guard, at the start of a free
@@ -36,8 +36,9 @@ from common import median_ms  # noqa: E402
 
 from alpmbd import mpc, schedules  # noqa: E402
 from alpmbd.adaptive import AdaptiveController  # noqa: E402
-from alpmbd.experiments import batched_episodes as be  # noqa: E402
-from alpmbd.experiments import lookahead_oracle, oracle  # noqa: E402
+from alpmbd.evaluation import batched_episodes as be  # noqa: E402
+from alpmbd.evaluation import lookahead_oracle
+from alpmbd.experiments import oracle  # noqa: E402
 from alpmbd.policies import SHIPPED_POLICY  # noqa: E402
 from alpmbd.tasks import vehicle  # noqa: E402
 from alpmbd.tasks.vehicle import seed_sets, tracks  # noqa: E402

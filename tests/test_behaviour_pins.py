@@ -17,7 +17,7 @@ import pytest
 
 from alpmbd import records
 from alpmbd.adaptive import checkpoint, policy_io
-from alpmbd.experiments import batched_episodes as be
+from alpmbd.evaluation import batched_episodes as be
 from alpmbd.experiments import train_scheduler as ts
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks.vehicle import seed_sets

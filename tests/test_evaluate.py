@@ -467,7 +467,7 @@ def test_sweep_end_to_end_on_two_tracks_and_two_points(track_files, policy_dir, 
 
 
 def test_evaluate_against_another_evaluation_reports_the_paired_risk(track_files, tmp_path, capsys):
-    from alpmbd.experiments import risk
+    from alpmbd.evaluation import risk
 
     base = ["evaluate", "--tracks", track_files, "--seeds", "2", "--batch", "3", *CLI_SIZES]
     assert cli.main([*base, "--method", "vp", "--T", "3", "--out", str(tmp_path / "vp")]) == 0
@@ -489,7 +489,7 @@ def test_evaluate_against_another_evaluation_reports_the_paired_risk(track_files
 
 
 def test_the_sweep_places_oracle_and_best_of_k_evaluations(track_files, tmp_path, monkeypatch):
-    from alpmbd.experiments import oracle
+    from alpmbd.evaluation import oracle
 
     monkeypatch.setattr(sweep, "QUICK_GRID", sweep.Grid(lp_sigmas=(1.0,), lp_Ts=(3,), vp_Ts=(), baselines=()))
     folders = []

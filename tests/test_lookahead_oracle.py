@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from alpmbd import mpc, sampler, schedules, validation
-from alpmbd.experiments import batched_episodes, evaluate, oracle
-from alpmbd.experiments import lookahead_oracle as la
+from alpmbd.evaluation import batched_episodes, oracle
+from alpmbd.evaluation import lookahead_oracle as la
+from alpmbd.experiments import evaluate
 from alpmbd.tasks import vehicle
 from alpmbd.tasks.vehicle import track_files, tracks
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from alpmbd import mpc, sampler, schedules, validation
-from alpmbd.experiments import evaluate, oracle
+from alpmbd.evaluation import oracle
+from alpmbd.experiments import evaluate
 from alpmbd.tasks import vehicle
 from alpmbd.tasks.vehicle import tracks
 

@@ -121,9 +121,10 @@ LAYERS = {
     "mpc": 5,
     "adaptive": 6,
     "policies": 7,
-    "experiments": 8,
+    "evaluation": 8,
+    "experiments": 9,
     "__init__": 3,  # the package root re-exports the core (schedules .. methods)
-    "cli": 9, "__main__": 10,
+    "cli": 10, "__main__": 11,
 }  # fmt: skip
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from alpmbd.experiments import common, risk
+from alpmbd.evaluation import risk
+from alpmbd.experiments import common
 
 
 def test_the_student_t_interval_on_a_hand_computed_case_with_spread():

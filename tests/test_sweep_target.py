@@ -2,7 +2,7 @@
 
 import pytest
 
-from alpmbd.experiments import sweep_target
+from alpmbd.evaluation import sweep_target
 
 
 def _point(name, rewards, mean_T, collision_rate, collisions=None):

@@ -83,7 +83,8 @@ def test_table2_markdown_renders_our_numbers_then_the_paper_block_verbatim():
 
 
 def test_table2_markdown_lists_the_risk_against_each_fixed_row():
-    from alpmbd.experiments import common, risk
+    from alpmbd.evaluation import risk
+    from alpmbd.experiments import common
 
     def seeds(rewards, collisions):
         return {"per_seed": [{"episode_reward": r, "collisions": c} for r, c in zip(rewards, collisions, strict=True)]}

@@ -90,7 +90,8 @@ def test_a_fixed_method_on_a_registered_task_drives_the_episodes_evaluate_says(t
     import numpy as np
 
     from alpmbd import mpc, sampler, schedules
-    from alpmbd.experiments import evaluate, task_evaluation
+    from alpmbd.evaluation import task_evaluation
+    from alpmbd.experiments import evaluate
 
     config = evaluate.EvaluateConfig(
         task="point-gate",

@@ -7,7 +7,8 @@ import json
 import pytest
 
 from alpmbd import cli, validation
-from alpmbd.experiments import evaluate, track_sets
+from alpmbd.evaluation import track_sets
+from alpmbd.experiments import evaluate
 from alpmbd.tasks.vehicle import generator, seed_sets, track_files
 
 PINNED = {

@@ -11,7 +11,8 @@ Every experiment module ``m`` in :data:`EXPERIMENTS` provides:
 * ``m.add_subcommand(subparsers)``: registers its ``alpmbd`` subcommand, whose handler
   (``set_defaults(func=...)``) returns the exit status.
 
-Shared statistics, the plotting setup and the CLI's common options live in
+The machinery the commands share (episodes, oracles, statistics, the sweep's fronts) lives in
+:mod:`alpmbd.evaluation`; the plotting setup and the CLI's common options in
 :mod:`alpmbd.experiments.common`; a config field declared with
 :func:`alpmbd.experiments.config_args.option` is its command's option (``vehicle`` and ``sweep``
 so far), and a method's parameters are flags of every command that takes a method

@@ -49,16 +49,6 @@ def drive_adaptive(task: vehicle.VehicleTask, controller: AdaptiveController, ke
     return vehicle_tracking.finish_episode(task, arrays, final)
 
 
-def correlation(a: np.ndarray, b: np.ndarray) -> float | None:
-    """Pearson correlation, ``None`` when either side is constant."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    ok = np.isfinite(a) & np.isfinite(b)
-    a, b = a[ok], b[ok]
-    if len(a) < 3 or a.std() == 0 or b.std() == 0:
-        return None
-    return float(np.corrcoef(a, b)[0, 1])
-
-
 def plot_choices(track: tracks_lib.Track, episode: dict, path, title: str) -> None:
     """Two panels: the driven trajectory coloured by the chosen ``T`` and by ``sigma_max``; ``title`` above both."""
     import textwrap

@@ -2,10 +2,10 @@
 
 :func:`oracle_along` drives one episode of a scheduler policy on the per-step path (the
 episode ``alpmbd generalize`` drives for that seed), records the state and warm start of
-every step, and asks the oracle (:func:`alpmbd.experiments.oracle.oracle_choice`, its
+every step, and asks the oracle (:func:`alpmbd.evaluation.oracle.oracle_choice`, its
 default grid) what it would choose there. :func:`plot_compute_map` draws ``T`` and
 ``sigma_max`` of both against obstacle proximity, against ``|curvature|``, and against
-each other (``where_compute_goes.png``); :func:`alpmbd.experiments.oracle.agreement`
+each other (``where_compute_goes.png``); :func:`alpmbd.evaluation.oracle.agreement`
 gives their correlation and mean absolute difference.
 """
 
@@ -20,7 +20,8 @@ import numpy as np
 from alpmbd import mpc, sampler
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
-from alpmbd.experiments import adaptive_run, common, oracle
+from alpmbd.evaluation import oracle
+from alpmbd.experiments import adaptive_run, common
 from alpmbd.tasks import vehicle
 
 
@@ -52,7 +53,7 @@ def oracle_along(
 
     Returns per-step arrays: ``T``, ``sigma_max`` (the policy's), ``oracle_T``,
     ``oracle_sigma_max``, ``obstacle_distance`` (m), ``curvature`` (1/m), plus ``agreement``
-    (``{"T": ..., "sigma_max": ...}`` of :func:`alpmbd.experiments.oracle.agreement`).
+    (``{"T": ..., "sigma_max": ...}`` of :func:`alpmbd.evaluation.oracle.agreement`).
     """
     policy, params, meta = load_policy(policy_dir, expect_task="vehicle")
     task = vehicle.make_task(track, observation=observation_kind(meta))

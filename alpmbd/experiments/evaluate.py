@@ -4,7 +4,7 @@ The controller is a fixed-schedule method (``--method vp|lp|mppi|cem`` with its 
 schedule parameters) or a trained scheduler policy (``--policy DIR``: its most likely
 ``(T, schedule)`` from the task's observation at every step). The episodes are every
 ``(track, seed j)`` pair of ``--tracks`` (``val``, the 50 validation tracks, by default;
-``dev``, ``test``, ``ood`` (:mod:`alpmbd.experiments.track_sets`), ``s``, ``oval``,
+``dev``, ``test``, ``ood`` (:mod:`alpmbd.evaluation.track_sets`), ``s``, ``oval``,
 ``eight``, a ``.json`` track file, or a comma-separated list of those, each one *group*)
 and ``j = 0 .. seeds-1``; the episode key is ``fold_in(key(seed + j), track_index)``.
 All episodes run as whole episodes (:func:`alpmbd.mpc.run_episode`, or
@@ -22,9 +22,9 @@ chose that ``T``); an episode's ``ms_per_step`` is the mean of ``latency(T_t)`` 
 Writes ``episodes.json`` (one record per episode), ``summary.json`` (the method's
 summary, per track group when there are several, the latency table and the wall time of
 the batched evaluation) and ``config.json``. The Python API is
-:func:`alpmbd.experiments.batched_episodes.evaluate_episodes`, re-exported here (``alpmbd
+:func:`alpmbd.evaluation.batched_episodes.evaluate_episodes`, re-exported here (``alpmbd
 sweep`` calls it for every grid point); the ``--tracks`` groups are
-:mod:`alpmbd.experiments.track_sets`.
+:mod:`alpmbd.evaluation.track_sets`.
 """
 
 from __future__ import annotations
@@ -34,8 +34,8 @@ import dataclasses
 from pathlib import Path
 
 from alpmbd import io, methods
-from alpmbd.experiments import common, method_args, risk, task_evaluation
-from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
+from alpmbd.evaluation import risk, task_evaluation
+from alpmbd.evaluation.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
     DEFAULT_BATCH,
     DEFAULT_T,
     GUARD_SIGMA_MAX,
@@ -51,8 +51,7 @@ from alpmbd.experiments.batched_episodes import (  # noqa: F401  (the Python API
     policy_observation,
     policy_scheduler,
 )
-from alpmbd.experiments.evaluate_config import PARAM_FIELDS, EvaluateConfig
-from alpmbd.experiments.evaluation_summary import (  # noqa: F401  (re-exported)
+from alpmbd.evaluation.evaluation_summary import (  # noqa: F401  (re-exported)
     EPISODE_SETTINGS,
     ORACLE_OUTCOMES,
     _num,
@@ -62,7 +61,7 @@ from alpmbd.experiments.evaluation_summary import (  # noqa: F401  (re-exported)
     summarize,
     summary_payload,
 )
-from alpmbd.experiments.track_sets import (  # noqa: F401  (re-exported)
+from alpmbd.evaluation.track_sets import (  # noqa: F401  (re-exported)
     DEV_GROUP,
     OOD_GROUP,
     TEST_GROUP,
@@ -71,6 +70,8 @@ from alpmbd.experiments.track_sets import (  # noqa: F401  (re-exported)
     parse_tracks,
     resolve_tracks,
 )
+from alpmbd.experiments import common, method_args
+from alpmbd.experiments.evaluate_config import PARAM_FIELDS, EvaluateConfig
 from alpmbd.tasks import registry, vehicle
 
 Config = EvaluateConfig
@@ -112,7 +113,7 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
 
 
 def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> dict:
-    """``run`` for a non-vehicle task (:mod:`alpmbd.experiments.task_evaluation`)."""
+    """``run`` for a non-vehicle task (:mod:`alpmbd.evaluation.task_evaluation`)."""
     policy = scheduler if isinstance(scheduler, task_evaluation.TaskPolicy) else None
     task = task_evaluation.build_task(config.task, dict(config.task_options), policy)
     common.write_config(out, dataclasses.asdict(config))

@@ -8,10 +8,10 @@ from typing import Any
 
 from alpmbd import methods, mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
-from alpmbd.experiments import lookahead_oracle as lookahead_lib
-from alpmbd.experiments import method_args, task_evaluation
-from alpmbd.experiments import oracle as oracle_lib
-from alpmbd.experiments.batched_episodes import (
+from alpmbd.evaluation import lookahead_oracle as lookahead_lib
+from alpmbd.evaluation import oracle as oracle_lib
+from alpmbd.evaluation import task_evaluation
+from alpmbd.evaluation.batched_episodes import (
     DEFAULT_BATCH,
     DEFAULT_T,
     GUARD_SIGMA_MAX,
@@ -22,11 +22,12 @@ from alpmbd.experiments.batched_episodes import (
     fixed_scheduler,
     policy_scheduler,
 )
-from alpmbd.experiments.evaluation_summary import ORACLE_OUTCOMES
-from alpmbd.experiments.track_sets import (
+from alpmbd.evaluation.evaluation_summary import ORACLE_OUTCOMES
+from alpmbd.evaluation.track_sets import (
     VALIDATION_GROUP,
     parse_tracks,
 )
+from alpmbd.experiments import method_args
 from alpmbd.tasks import registry, vehicle
 
 PARAM_FIELDS = ("sigma_max", "beta0", "beta1")
@@ -50,7 +51,7 @@ class EvaluateConfig:
         of MPPI and CEM or a parameter of a method registered outside), ``(name, value)`` pairs or a
         mapping; each must be one of the method's (None of the above and missing here: its default).
       tracks: comma-separated track groups: ``val`` (default), ``dev``, ``test``, ``ood``
-        (:mod:`~alpmbd.experiments.track_sets`; ``test`` and ``ood`` are sealed), ``s``,
+        (:mod:`~alpmbd.evaluation.track_sets`; ``test`` and ``ood`` are sealed), ``s``,
         ``oval``, ``eight``, ``gen-<seed>`` or ``*.json``.
       seeds: episodes per track, >= 1.
       seed: base seed, >= 0 (episode ``(i, j)``: ``fold_in(key(seed + j), i)``).
@@ -63,20 +64,20 @@ class EvaluateConfig:
         planning reward below ``guard_threshold``, re-solve with LP-MBD at ``guard_T`` and
         ``guard_sigma_max`` and apply the better plan.
       guard_threshold, guard_T, guard_sigma_max: the guard's settings (defaults: the ones
-        chosen on ``val``, :data:`~alpmbd.experiments.batched_episodes.GUARD_THRESHOLD`).
+        chosen on ``val``, :data:`~alpmbd.evaluation.batched_episodes.GUARD_THRESHOLD`).
       best_of: ``method`` only: ``k >= 2`` solves per step, the best plan applied
-        (:class:`~alpmbd.experiments.oracle.BestOfScheduler`; compute ``k T``); None: one.
+        (:class:`~alpmbd.evaluation.oracle.BestOfScheduler`; compute ``k T``); None: one.
       oracle: an oracle scheduler at ``oracle_tolerance`` with ``oracle_probes`` probes per grid point.
       oracle_outcome: what the oracle judges a choice by: ``plan`` (one solve's planning reward,
-        :mod:`alpmbd.experiments.oracle`) or ``lookahead`` (the task reward of ``oracle_window``
+        :mod:`alpmbd.evaluation.oracle`) or ``lookahead`` (the task reward of ``oracle_window``
         closed-loop steps, a choice per ``oracle_segment`` steps,
-        :mod:`alpmbd.experiments.lookahead_oracle`).
+        :mod:`alpmbd.evaluation.lookahead_oracle`).
       oracle_segment, oracle_window: the look-ahead oracle's segment and window (steps).
       against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
-        gets the risk of this controller against it (:func:`alpmbd.experiments.risk.compare`).
+        gets the risk of this controller against it (:func:`alpmbd.evaluation.risk.compare`).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`); ``vehicle`` (default) runs on
         ``tracks``; another task on ``episodes`` starts of its own ``random_start``
-        (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds``, ``observation``,
+        (:mod:`alpmbd.evaluation.task_evaluation`), where ``tracks``, ``seeds``, ``observation``,
         the guard, the oracle, best-of-K and ``against`` do not apply.
       task_options: ``(KEY, value)`` options of a non-vehicle task (over a policy's recorded ones).
       imports: modules or ``.py`` files imported first (where outside tasks register themselves).

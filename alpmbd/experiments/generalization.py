@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from alpmbd import io, provenance, validation
+from alpmbd.evaluation import statistics
 from alpmbd.experiments import adaptive_run, common, compute_map, table2
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import vehicle
@@ -78,10 +79,10 @@ def analyse(episodes: list[dict], near_m: float) -> dict:
     near = dist <= near_m
     curved = curv > 1e-6
     return {
-        "corr_T_vs_obstacle_proximity": adaptive_run.correlation(T, -dist),
-        "corr_sigma_vs_obstacle_proximity": adaptive_run.correlation(sig, -dist),
-        "corr_T_vs_abs_curvature": adaptive_run.correlation(T, curv),
-        "corr_sigma_vs_abs_curvature": adaptive_run.correlation(sig, curv),
+        "corr_T_vs_obstacle_proximity": statistics.correlation(T, -dist),
+        "corr_sigma_vs_obstacle_proximity": statistics.correlation(sig, -dist),
+        "corr_T_vs_abs_curvature": statistics.correlation(T, curv),
+        "corr_sigma_vs_abs_curvature": statistics.correlation(sig, curv),
         "T_near_obstacle_vs_elsewhere": _split_means(T, near),
         "sigma_near_obstacle_vs_elsewhere": _split_means(sig, near),
         "T_on_curves_vs_straights": _split_means(T, curved),

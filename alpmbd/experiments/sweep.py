@@ -8,7 +8,7 @@ seeds and keys): LP-MBD at every ``sigma_max`` of :data:`LP_SIGMAS` and ``T`` of
 points: ``alpmbd evaluate`` output folders (read, they must be on the same episodes) or
 policy folders (evaluated here). ``--task NAME`` (with ``--task-option``, ``--import``) runs the
 same grid on a registered non-vehicle task instead, every point on the same ``--episodes``
-random starts and keys (:mod:`alpmbd.experiments.task_evaluation`, as ``alpmbd evaluate --task``);
+random starts and keys (:mod:`alpmbd.evaluation.task_evaluation`, as ``alpmbd evaluate --task``);
 there no latency is measured, so its points are on the ``T`` front only.
 
 Each point's result goes to the book ``points.jsonl`` (:mod:`alpmbd.records`, one record
@@ -21,7 +21,7 @@ Writes ``sweep.json`` (every point's summary), ``pareto.png`` (mean episode rewa
 its 95% interval against mean ``T`` per step and against the measured ms per step; hollow
 markers: no collision, else filled by the collision rate) and ``pareto.md`` (every point
 sorted by mean ``T``, then both Pareto fronts, then the target check of
-:mod:`alpmbd.experiments.sweep_target`: each ALP point against every fixed schedule with
+:mod:`alpmbd.evaluation.sweep_target`: each ALP point against every fixed schedule with
 as much compute, paired by episode; also in ``sweep.json["target"]``).
 """
 
@@ -34,10 +34,11 @@ from pathlib import Path
 from typing import Any
 
 from alpmbd import io, provenance, validation
-from alpmbd.experiments import common, evaluate, pareto_plot, sweep_points, sweep_target, task_evaluation, track_sets
+from alpmbd.evaluation import pareto_plot, sweep_target, task_evaluation, track_sets
+from alpmbd.evaluation.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
+from alpmbd.experiments import common, evaluate, sweep_points
 from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
 from alpmbd.experiments.sweep_points import POINTS_BOOK, point_row  # noqa: F401  (re-exported)
-from alpmbd.experiments.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
 from alpmbd.tasks import registry, vehicle
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
@@ -136,7 +137,7 @@ class SweepConfig:
         shared it (its per-point timings are then not measurements).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`): ``vehicle`` (default) runs on
         ``tracks``; another task on ``episodes`` starts of its own ``random_start``, as ``alpmbd evaluate
-        --task`` (:mod:`alpmbd.experiments.task_evaluation`), where ``tracks``, ``seeds`` and ``retime`` do
+        --task`` (:mod:`alpmbd.evaluation.task_evaluation`), where ``tracks``, ``seeds`` and ``retime`` do
         not apply, ``policies`` are policy folders trained on that task, and no latency is measured (its
         points are on the ``T`` front only).
       task_options: ``(KEY, value)`` options of a non-vehicle task.

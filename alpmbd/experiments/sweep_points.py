@@ -1,5 +1,5 @@
 """One point of ``alpmbd sweep``: what a ``--policies`` entry is, a point's evaluation (on the vehicle's track set,
-or on a registered task's random starts through :mod:`alpmbd.experiments.task_evaluation`), its file, its
+or on a registered task's random starts through :mod:`alpmbd.evaluation.task_evaluation`), its file, its
 ``sweep.json`` row and the re-measurement of its latency.
 
 Finished points live in one book (:mod:`alpmbd.records`), ``points.jsonl`` under ``--out``, one record
@@ -14,7 +14,8 @@ from pathlib import Path
 import jax
 
 from alpmbd import io, mpc, provenance, records, validation
-from alpmbd.experiments import evaluate, task_evaluation
+from alpmbd.evaluation import task_evaluation
+from alpmbd.experiments import evaluate
 from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
 
@@ -119,7 +120,7 @@ def evaluate_point(config, name: str, scheduler, track_list, groups, revision: d
 
 def evaluate_task_point(config, task, name: str, scheduler, revision: dict) -> dict:
     """A point on a registered non-vehicle ``task``: ``config.episodes`` random starts, as ``alpmbd evaluate
-    --task`` runs them (:func:`~alpmbd.experiments.task_evaluation.evaluate_task`). No latency is measured
+    --task`` runs them (:func:`~alpmbd.evaluation.task_evaluation.evaluate_task`). No latency is measured
     (``mean_ms_per_step`` None: the point is on the ``T`` front only)."""
     result = task_evaluation.evaluate_task(
         task, scheduler, config.episodes, config.seed, config.horizon, config.batch, progress=False

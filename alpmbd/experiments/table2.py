@@ -25,7 +25,8 @@ from alpmbd import io, methods, mpc, provenance, sampler, validation
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
-from alpmbd.experiments import adaptive_run, common, risk, vehicle_tracking
+from alpmbd.evaluation import risk
+from alpmbd.experiments import adaptive_run, common, vehicle_tracking
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import vehicle
 from alpmbd.tasks.vehicle import track_files
@@ -252,7 +253,7 @@ def to_markdown(payload: dict) -> str:
 
 
 def _episode_records(row: dict) -> list[dict]:
-    """A row's seeds as :mod:`~alpmbd.experiments.risk` episode records (one track, seed ``i``)."""
+    """A row's seeds as :mod:`~alpmbd.evaluation.risk` episode records (one track, seed ``i``)."""
     return [
         {"track_index": 0, "seed": i, "reward": r["episode_reward"], "collision_steps": r["collisions"]}
         for i, r in enumerate(row["per_seed"])
@@ -260,7 +261,7 @@ def _episode_records(row: dict) -> list[dict]:
 
 
 def _paired_risk(adaptive_row: dict, fixed_row: dict) -> dict:
-    """The adaptive row against the fixed row, seed by seed (:func:`alpmbd.experiments.risk.compare`):
+    """The adaptive row against the fixed row, seed by seed (:func:`alpmbd.evaluation.risk.compare`):
     the paired difference with its 95% Student-t interval over seeds, the worst seed, the mean of
     the worst 10% and the seeds where only one of them collides."""
     return risk.compare(_episode_records(adaptive_row), _episode_records(fixed_row), by_track=False)

@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 from alpmbd import records
-from alpmbd.experiments import risk, sweep_target
+from alpmbd.evaluation import risk, sweep_target
 
 
 def _run(study: str, name: str) -> str:

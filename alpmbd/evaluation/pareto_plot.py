@@ -20,8 +20,7 @@ import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
-from alpmbd import methods
-from alpmbd.experiments import common
+from alpmbd import methods, plotting
 
 MARKERS = {"lp": "o", "vp": "s", "mppi": "^", "cem": "v"}
 """Marker of each fixed method."""
@@ -59,7 +58,7 @@ def _label(row: dict) -> str:
 def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) -> None:
     """Write the figure of the module docstring to ``path`` (``rows``: ``sweep.json``'s points; ``target``: its
     target check, for the third panel)."""
-    plt = common.pyplot()
+    plt = plotting.pyplot()
     grid = [r for r in rows if r["kind"] == "grid"]
     cands = [r for r in rows if r["kind"] == "alp"]
     colour = {r["name"]: CANDIDATE_COLOURS[i % len(CANDIDATE_COLOURS)] for i, r in enumerate(cands)}
@@ -210,7 +209,7 @@ def plot_pareto(rows: Sequence[dict], path: Path, target: dict | None = None) ->
         "Reward against compute: the fixed-schedule front and the candidates" + (f"\n{note}" if note else ""),
         fontsize=10,
     )
-    common.save_figure(fig, path)
+    plotting.save_figure(fig, path)
 
 
 def _label_of(policy: dict, cands: Sequence[dict]) -> str:

@@ -1,14 +1,14 @@
 """Risk, not only means: a controller against a comparator on the same episodes.
 
 An *episode record* is a dict with ``track_index``, ``seed``, ``reward`` (None when not
-finite) and ``collision_steps`` (what :func:`alpmbd.experiments.batched_episodes.evaluate_episodes`
+finite) and ``collision_steps`` (what :func:`alpmbd.evaluation.batched_episodes.evaluate_episodes`
 writes; Table II's per-seed rows are mapped to the same fields). Episodes of two
 controllers pair by ``(track_index, seed)``: the same track, start and key.
 
 :func:`compare` gives, for ``a`` against ``b`` (ALP against a fixed schedule):
 
 * ``difference``: the paired regret's mean and 95% Student-t interval
-  (:func:`~alpmbd.experiments.common.t_interval`). With several seeds per track, the
+  (:func:`~alpmbd.evaluation.statistics.t_interval`). With several seeds per track, the
   episodes of a track are averaged first and the interval is taken over tracks (``n`` =
   tracks): the seeds of one track are not independent samples of the track distribution;
 * ``worst``: the worst single episode's difference (most negative), with its track and seed;
@@ -27,7 +27,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from alpmbd.experiments import common
+from alpmbd.evaluation import statistics
 
 TAIL_FRACTION = 0.1
 """The share of worst episodes averaged by ``tail_mean`` (the worst 10%)."""
@@ -100,7 +100,7 @@ def compare(a: Sequence[dict], b: Sequence[dict], level: float = 0.95, by_track:
     a_col = {k for k in shared if (ea[k]["collision_steps"] or 0) > 0}  # None: a task without collisions
     b_col = {k for k in shared if (eb[k]["collision_steps"] or 0) > 0}
     return {
-        "difference": common.t_interval(samples, level),
+        "difference": statistics.t_interval(samples, level),
         "unit": unit,
         "episodes": len(diffs),
         "worst": None

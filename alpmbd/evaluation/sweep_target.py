@@ -6,7 +6,7 @@ same episodes (same tracks, seeds and keys):
 * **collisions**: ALP's collision rate (episodes with at least one collision step) next to
   that of the fixed schedule with the best mean reward, and the lowest of any fixed schedule;
 * **reward at no more compute**: for every fixed schedule whose mean ``T`` per step is at
-  least ALP's, the paired comparison of :func:`alpmbd.experiments.risk.compare` (pairs
+  least ALP's, the paired comparison of :func:`alpmbd.evaluation.risk.compare` (pairs
   matched by ``(track_index, seed)``, a track's seeds averaged first; a paired interval,
   since tracks differ far more than schedules do): the mean difference ``ALP - fixed`` with
   its 95% Student-t interval, the worst episode, the mean of the worst 10% of episodes and
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from alpmbd.experiments import common, risk
+from alpmbd.evaluation import risk, statistics
 
 
 def paired_difference(a: dict, b: dict) -> dict:
@@ -154,7 +154,7 @@ def to_markdown(check: dict) -> str:
             key=lambda c: c["difference"]["mean"],
             default=None,
         )
-        worst_text = "-" if worst is None else f"{worst['name']}: {common.format_interval(worst['difference'])}"
+        worst_text = "-" if worst is None else f"{worst['name']}: {statistics.format_interval(worst['difference'])}"
         own = p.get("risk") or {}
         lines.append(
             f"| {p['name']} | {p['mean_T']:.2f} | {p['reward']['mean']:.2f} | {_num(own.get('worst'))} | "

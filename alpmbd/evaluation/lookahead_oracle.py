@@ -1,7 +1,7 @@
 """A closed-loop look-ahead oracle: the headroom of adaptivity judged on what the choices do, not on what the
 planner predicts.
 
-The plan-reward oracle (:mod:`alpmbd.experiments.oracle`) judges a choice by the planning
+The plan-reward oracle (:mod:`alpmbd.evaluation.oracle`) judges a choice by the planning
 reward of one solve: what the planner *predicts* its plan earns over the horizon. That
 prediction ignores re-planning, and a cheap solve's lucky probe passes its bar. This oracle
 judges a choice by the task reward it *earns* in closed loop:
@@ -14,7 +14,7 @@ judges a choice by the task reward it *earns* in closed loop:
    noise); a point's *outcome* is the mean summed task reward of its probes (collisions
    included, 0 per step once the episode is done);
 3. *choose*: the cheapest point whose outcome is within ``tolerance`` of the best
-   (:func:`alpmbd.experiments.oracle.cheapest_sufficient`);
+   (:func:`alpmbd.evaluation.oracle.cheapest_sufficient`);
 4. *apply*: drive the segment's ``segment`` steps at that point with the episode's own keys
    (those of :func:`alpmbd.mpc.run_scheduled_episode`), which no probe used: the oracle
    does not select the noise of what it applies.
@@ -38,7 +38,7 @@ import jax.numpy as jnp
 
 from alpmbd import mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
-from alpmbd.experiments.oracle import ORACLE_SIGMAS, ORACLE_TS, cheapest_sufficient, check_grid, mpc_method
+from alpmbd.evaluation.oracle import ORACLE_SIGMAS, ORACLE_TS, cheapest_sufficient, check_grid, mpc_method
 from alpmbd.tasks.base import MPCTask
 
 Array = jax.Array
@@ -198,7 +198,7 @@ def lookahead_episode(
 
 @dataclasses.dataclass(frozen=True)
 class LookaheadOracleScheduler:
-    """The look-ahead oracle as a scheduler of :func:`alpmbd.experiments.batched_episodes.evaluate_episodes`.
+    """The look-ahead oracle as a scheduler of :func:`alpmbd.evaluation.batched_episodes.evaluate_episodes`.
 
     Its episodes' ``mean_T`` is the applied compute, ``ms_per_step`` the measured latency of one
     LP-MBD solve at each step's ``T`` (the probes are not timed: they are not the controller's cost).
@@ -231,7 +231,7 @@ class LookaheadOracleScheduler:
 
     def applied_latency(self, task, config, track, T: int, calls: int, seed: int) -> float:
         """Median ms of one LP-MBD solve at ``T`` (the applied compute of a step that chose ``T``)."""
-        from alpmbd.experiments import batched_episodes as be
+        from alpmbd.evaluation import batched_episodes as be
 
         fixed = be.FixedScheduler(mpc_method(self.sampler, float(self.grid.sigmas[0])), T)
         return be.fixed_latency(task, fixed, config, track, calls, seed)[T]["median_ms"]

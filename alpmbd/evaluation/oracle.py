@@ -196,10 +196,10 @@ def best_of_k_episode(
 
 def agreement(chosen: Sequence[float], reference: Sequence[float]) -> dict:
     """How a scheduler's per-step choices follow the oracle's at the same states: ``{"corr", "mean_abs_diff", "n"}``
-    (Pearson correlation, :func:`alpmbd.experiments.adaptive_run.correlation`; None when either side is constant)."""
+    (Pearson correlation, :func:`alpmbd.evaluation.statistics.correlation`; None when either side is constant)."""
     import numpy as np
 
-    from alpmbd.experiments.adaptive_run import correlation
+    from alpmbd.evaluation.statistics import correlation
 
     a, b = np.asarray(chosen, np.float64), np.asarray(reference, np.float64)
     keep = np.isfinite(a) & np.isfinite(b)
@@ -214,7 +214,7 @@ def agreement(chosen: Sequence[float], reference: Sequence[float]) -> dict:
 # -- as schedulers of the batched evaluation ------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class OracleScheduler:
-    """The oracle as a scheduler of :func:`alpmbd.experiments.batched_episodes.evaluate_episodes`.
+    """The oracle as a scheduler of :func:`alpmbd.evaluation.batched_episodes.evaluate_episodes`.
 
     Its episodes' ``mean_T`` is the applied compute (the chosen ``T``), ``ms_per_step`` the
     measured latency of one LP-MBD solve at each step's ``T``; the latency table also holds
@@ -245,7 +245,7 @@ class OracleScheduler:
 
     def applied_latency(self, task, config, track, T: int, calls: int, seed: int) -> float:
         """Median ms of one LP-MBD solve at ``T`` (the applied compute of a step that chose ``T``)."""
-        from alpmbd.experiments import batched_episodes as be
+        from alpmbd.evaluation import batched_episodes as be
 
         fixed = be.FixedScheduler(mpc_method(self.sampler, float(self.grid.sigmas[0])), T)
         return be.fixed_latency(task, fixed, config, track, calls, seed)[T]["median_ms"]
@@ -290,7 +290,7 @@ def mpc_method(sampler_config, sigma_max: float):
 
 def best_of_scheduler(method: str, T: int, k: int, params: dict, num_samples: int, temperature: float):
     """A :class:`BestOfScheduler` of a registered method (its parameters checked as for a fixed point)."""
-    from alpmbd.experiments import batched_episodes as be
+    from alpmbd.evaluation import batched_episodes as be
 
     validation.check_int_at_least("best-of k", k, 2)
     fixed = be.fixed_scheduler(method, T, params, num_samples, temperature)

@@ -14,7 +14,7 @@ import numpy as np
 from alpmbd import mpc
 from alpmbd.adaptive.controller import AdaptiveController, choose_schedule
 from alpmbd.adaptive.policy import SchedulerPolicy
-from alpmbd.experiments.episode_schedulers import MIN_LATENCY_CALLS, FixedScheduler, Scheduler
+from alpmbd.evaluation.episode_schedulers import MIN_LATENCY_CALLS, FixedScheduler, Scheduler
 from alpmbd.tasks import vehicle
 from alpmbd.tasks.vehicle import track_files
 
@@ -68,7 +68,7 @@ def _planned_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps:
 @functools.lru_cache(maxsize=8)
 def _episode_runner(task: vehicle.VehicleTask, config: mpc.MPCConfig, num_steps: int, scheduler):
     """``jit(vmap)``: ``(tracks (B, ...), keys (B,)) -> reduced episodes`` of a scheduler that drives whole episodes
-    (``scheduler.episode_fn``: the look-ahead oracle, :mod:`alpmbd.experiments.lookahead_oracle`)."""
+    (``scheduler.episode_fn``: the look-ahead oracle, :mod:`alpmbd.evaluation.lookahead_oracle`)."""
     episode = scheduler.episode_fn(task, config, num_steps)
 
     def one(data, key):

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from alpmbd import records, validation
-from alpmbd.experiments import common, risk, track_sets
-from alpmbd.experiments.batched_episodes import (
+from alpmbd.evaluation import risk, statistics, track_sets
+from alpmbd.evaluation.batched_episodes import (
     Scheduler,
 )
-from alpmbd.experiments.track_sets import (
+from alpmbd.evaluation.track_sets import (
     resolve_tracks,
 )
 
@@ -22,10 +22,10 @@ from alpmbd.experiments.track_sets import (
 def summarize(records: Sequence[dict]) -> dict:
     """Summary over episode records (each episode weighs the same).
 
-    ``reward``: mean with its 95% Student-t interval (:func:`~alpmbd.experiments.common.t_interval`,
+    ``reward``: mean with its 95% Student-t interval (:func:`~alpmbd.evaluation.statistics.t_interval`,
     non-finite episodes left out; with several seeds per track, over the tracks' means);
     ``worst_reward`` and ``tail_mean_reward`` (the mean of the worst 10% of episodes,
-    :mod:`~alpmbd.experiments.risk`); ``collision_rate``: fraction of episodes with at
+    :mod:`~alpmbd.evaluation.risk`); ``collision_rate``: fraction of episodes with at
     least one collision step; ``mean_collision_steps``, ``goal_rate``, ``mean_T``,
     ``mean_sigma_max``, ``mean_ms_per_step``, ``guard_fire_rate``, ``fallback_rate``: means over
     episodes (``mean_T`` and ``mean_ms_per_step`` include a guard's fallback solves);
@@ -42,7 +42,7 @@ def summarize(records: Sequence[dict]) -> dict:
     tail = risk.episode_risk(records)
     return {
         "episodes": n,
-        "reward": common.t_interval(samples),
+        "reward": statistics.t_interval(samples),
         "reward_unit": unit,
         "worst_reward": tail["worst"],
         "worst_episode": tail["worst_episode"],
@@ -61,7 +61,7 @@ def summarize(records: Sequence[dict]) -> dict:
 
 def summary_payload(scheduler: Scheduler, result: dict) -> dict:
     """``summary.json``: the scheduler, its summary (and per group if several), latency table, wall time,
-    and ``sealed`` (:func:`~alpmbd.experiments.track_sets.sealed_notice`: None unless a sealed set ran)."""
+    and ``sealed`` (:func:`~alpmbd.evaluation.track_sets.sealed_notice`: None unless a sealed set ran)."""
     records = result["episodes"]
     groups = list(dict.fromkeys(r["group"] for r in records))
     per_group = {g: summarize([r for r in records if r["group"] == g]) for g in groups} if len(groups) > 1 else {}
@@ -101,7 +101,7 @@ def format_summary(payload: dict) -> str:
     """One line: method, episodes, reward with its 95% interval, collision and goal rates, mean T, ms per step."""
     s = payload["summary"]
     r = s["reward"]
-    reward = common.format_interval(r, prefix="95% CI ")
+    reward = statistics.format_interval(r, prefix="95% CI ")
     return (
         f"{describe_point(payload)} on {','.join(payload['track_groups'])}: {s['episodes']} episodes, "
         f"reward {reward}, worst episode {_num(s.get('worst_reward'), '.2f')}, "

@@ -19,8 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import methods, mpc, sampler, validation
-from alpmbd.experiments import common
-from alpmbd.experiments.episode_runners import (  # noqa: F401  (re-exported)
+from alpmbd.evaluation import statistics
+from alpmbd.evaluation.episode_runners import (  # noqa: F401  (re-exported)
     _controller,
     _episode_runner,
     _fixed_runner,
@@ -33,7 +33,7 @@ from alpmbd.experiments.episode_runners import (  # noqa: F401  (re-exported)
     _reduce,
     fixed_latency,
 )
-from alpmbd.experiments.episode_schedulers import (  # noqa: F401  (re-exported)
+from alpmbd.evaluation.episode_schedulers import (  # noqa: F401  (re-exported)
     DEFAULT_BATCH,
     DEFAULT_T,
     GUARD_SIGMA_MAX,
@@ -194,13 +194,13 @@ def evaluate_episodes(
                 "track_index": i,
                 "group": groups[i],
                 "seed": seed + j,
-                "reward": common.json_float(outputs["reward"][e]),
+                "reward": statistics.json_float(outputs["reward"][e]),
                 "collision_steps": int(outputs["collision_steps"][e]),
                 "reached_goal": bool(outputs["reached_goal"][e]),
                 "steps": int(outputs["steps"][e]),
                 "nonfinite": bool(outputs["nonfinite"][e]),
                 "mean_T": float(np.mean(T_steps + extra)),
-                "mean_sigma_max": common.json_float(np.mean(outputs["sigma_max"][e][valid])),
+                "mean_sigma_max": statistics.json_float(np.mean(outputs["sigma_max"][e][valid])),
                 "ms_per_step": float(np.mean([ms_of_T[int(T)] for T in T_steps]) + fallback_ms * np.mean(fired)),
                 "guard_fire_rate": float(np.mean(fired)),
                 "fallback_rate": float(np.mean(outputs["fallback"][e][valid])),

@@ -1,12 +1,12 @@
 """``pareto.md`` of ``alpmbd sweep``: every point sorted by mean ``T``, the Pareto fronts over mean ``T`` and ms per
-step, and the target and risk sections of the candidates (:mod:`alpmbd.experiments.sweep_target`)."""
+step, and the target and risk sections of the candidates (:mod:`alpmbd.evaluation.sweep_target`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
 
-from alpmbd.experiments import common
+from alpmbd.evaluation import statistics
 
 LP_SIGMAS: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)
 """LP-MBD's ``sigma_max`` values of the grid."""
@@ -73,7 +73,7 @@ def to_markdown(payload: dict) -> str:
     for r in rows:
         s = r["summary"]
         rw = s["reward"]
-        reward = "-" if rw["mean"] is None else common.format_interval(rw)
+        reward = "-" if rw["mean"] is None else statistics.format_interval(rw)
         lines.append(
             f"| {r['name']} | {r['method']} | {_params_text(r)} | {_f(s['mean_T'], '.2f')} | {reward} | "
             f"{_f(s['collision_rate'], '.3f')} | {_f(s.get('goal_rate'), '.3f')} | "

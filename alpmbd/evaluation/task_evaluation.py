@@ -28,7 +28,7 @@ from alpmbd import mpc, sampler, validation
 from alpmbd.adaptive.controller import choose_schedule
 from alpmbd.adaptive.policy import SchedulerPolicy
 from alpmbd.adaptive.policy_io import load_policy
-from alpmbd.experiments import common, risk
+from alpmbd.evaluation import risk, statistics
 from alpmbd.tasks import registry
 
 EVAL_STREAM = 0xE7A15
@@ -187,11 +187,11 @@ def evaluate_task(
                 "track_index": i,
                 "episode": i,
                 "seed": seed,
-                "reward": common.json_float(out["reward"][i]),
+                "reward": statistics.json_float(out["reward"][i]),
                 "steps": int(out["steps"][i]),
                 "collision_steps": None if out["collision_steps"][i] < 0 else int(out["collision_steps"][i]),
                 "mean_T": float(np.mean(out["T"][i][valid])) if valid.any() else None,
-                "mean_sigma_max": common.json_float(np.mean(out["sigma_max"][i][valid])) if valid.any() else None,
+                "mean_sigma_max": statistics.json_float(np.mean(out["sigma_max"][i][valid])) if valid.any() else None,
             }
         )
     return {
@@ -216,7 +216,7 @@ def summarize(records: list[dict]) -> dict:
 
     return {
         "episodes": len(records),
-        "reward": common.t_interval(rewards),
+        "reward": statistics.t_interval(rewards),
         "worst_reward": tail["worst"],
         "worst_episode": tail["worst_episode"],
         "tail_mean_reward": tail["tail_mean"],
@@ -254,7 +254,7 @@ def format_summary(payload: dict) -> str:
     collisions = "" if s["collision_rate"] is None else f", collision rate {s['collision_rate']:.2f}"
     return (
         f"{payload['method']} on task {payload['task']}: {s['episodes']} episodes, reward "
-        f"{common.format_interval(s['reward'], prefix='95% CI ')}, worst episode {num(s['worst_reward'], '.2f')}, "
+        f"{statistics.format_interval(s['reward'], prefix='95% CI ')}, worst episode {num(s['worst_reward'], '.2f')}, "
         f"worst 10% {num(s['tail_mean_reward'], '.2f')}{collisions}, mean T {num(s['mean_T'], '.2f')}, "
         f"{payload['wall_s']['total']:.1f} s wall"
     )
