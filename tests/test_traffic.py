@@ -228,3 +228,17 @@ def test_an_episode_is_recorded_and_drawn_as_a_gif(tmp_path):
     path = plots.animate(frames, tmp_path / "episode.gif", every=5)
     with Image.open(path) as gif:
         assert gif.format == "GIF" and gif.n_frames == 2
+
+
+def test_an_evaluation_records_each_episodes_scenario_kind():
+    from alpmbd.evaluation import task_evaluation
+    from alpmbd.evaluation.episode_schedulers import fixed_scheduler
+
+    task = registry.make_task("traffic", {"scenarios": "val", "count": "4"})
+    short = TrafficTask(
+        task.scenario, task.params, tuple(dataclasses.replace(s, duration=0.5) for s in task.train_scenarios)
+    )
+    result = task_evaluation.evaluate_task(short, fixed_scheduler("lp", 3, {}, 8), 6, 0, 5, 6, progress=False)
+    starts, _ = task_evaluation.episode_keys(0, 6)
+    drawn = [int(short.random_start(k).scenario.kind) for k in starts]
+    assert [r["tags"]["kind"] for r in result["episodes"]] == drawn and set(drawn) <= {0, 1, 2, 3}

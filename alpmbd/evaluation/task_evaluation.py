@@ -105,10 +105,14 @@ def episode_keys(seed: int, episodes: int) -> tuple[jax.Array, jax.Array]:
 def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy | None):
     """``jit(vmap)``: ``(start keys (B,), keys (B,), extra) -> per-episode outputs``; cached per setting."""
 
-    def reduce(result: mpc.EpisodeResult) -> dict:
+    def tags(state0) -> dict:
+        return dict(task.episode_tags(state0)) if hasattr(task, "episode_tags") else {}
+
+    def reduce(result: mpc.EpisodeResult, state0) -> dict:
         valid = result.valid
         collision = getattr(result.metrics, "collision", None)
         return {
+            "tags": tags(state0),
             "reward": jnp.sum(jnp.where(valid, result.metrics.reward, 0.0)),
             "steps": jnp.sum(valid).astype(jnp.int32),
             "collision_steps": jnp.int32(-1) if collision is None else jnp.sum(valid & collision).astype(jnp.int32),
@@ -121,7 +125,8 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
 
         def one(k_start, key, T, schedule):
             choose = lambda state, k: (T, schedule)  # noqa: E731
-            return reduce(mpc.run_scheduled_episode(task, config, key, task.random_start(k_start), num_steps, choose))
+            state0 = task.random_start(k_start)
+            return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), state0)
 
         return jax.jit(jax.vmap(one, in_axes=(0, 0, None, None)))
 
@@ -130,7 +135,8 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
             T, schedule, _, _ = choose_schedule(policy, params, task.observation(state), k, True)
             return T, schedule
 
-        return reduce(mpc.run_scheduled_episode(task, config, key, task.random_start(k_start), num_steps, choose))
+        state0 = task.random_start(k_start)
+        return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), state0)
 
     return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
 
@@ -149,7 +155,8 @@ def evaluate_task(
     Returns ``{"episodes": [record], "num_steps", "batch", "wall_s", "backend"}``; a record holds
     ``track_index`` and ``episode`` (its index), ``seed``, ``reward`` (summed; None when not finite),
     ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` and
-    ``mean_sigma_max`` over its steps.
+    ``mean_sigma_max`` over its steps, and, for a task with ``episode_tags(state)`` (e.g. the traffic
+    scenario's kind), ``tags``: those scalars of the start state.
     """
     from tqdm import tqdm
 
@@ -192,6 +199,7 @@ def evaluate_task(
                 "collision_steps": None if out["collision_steps"][i] < 0 else int(out["collision_steps"][i]),
                 "mean_T": float(np.mean(out["T"][i][valid])) if valid.any() else None,
                 "mean_sigma_max": statistics.json_float(np.mean(out["sigma_max"][i][valid])) if valid.any() else None,
+                **({"tags": {k: v[i].item() for k, v in out["tags"].items()}} if out["tags"] else {}),
             }
         )
     return {

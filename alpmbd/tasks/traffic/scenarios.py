@@ -127,6 +127,7 @@ class ScenarioData(NamedTuple):
       ego_y: the ego's lane centre, its reference (m).
       start: ``(4,)`` the ego's start ``[x, y, th, v]``.
       max_steps: the episode's step limit (int32).
+      kind: the scenario's kind, its index in :data:`KINDS` (int32; for reports, not used by the dynamics).
     """
 
     vehicles: Array
@@ -136,6 +137,7 @@ class ScenarioData(NamedTuple):
     ego_y: Array
     start: Array
     max_steps: Array
+    kind: Array
 
 
 def scenario_data(scenario: Scenario, max_vehicles: int, dt: float) -> ScenarioData:
@@ -167,6 +169,7 @@ def scenario_data(scenario: Scenario, max_vehicles: int, dt: float) -> ScenarioD
         ego_y=np.float32(ego_y),
         start=np.asarray([scenario.ego_x, ego_y, 0.0, scenario.ego_v], np.float32),
         max_steps=np.int32(int(np.ceil(scenario.duration / dt - 1e-6))),
+        kind=np.int32(KINDS.index(scenario.kind)),
     )
 
 

@@ -206,6 +206,10 @@ class TrafficTask:
         index = jax.random.randint(key, (), 0, len(self.train_scenarios))
         return self.reset(jax.tree_util.tree_map(lambda a: jnp.asarray(a)[index], bank))
 
+    def episode_tags(self, state: TrafficState) -> dict[str, Array]:
+        """What an evaluation records of an episode from its start state: ``kind``, an index into ``KINDS``."""
+        return {"kind": state.scenario.kind}
+
     def critic_features(self, state: TrafficState) -> Array:
         """Training-only critic input ``(1,)``: the elapsed fraction of the episode, in [0, 1]."""
         return jnp.clip(state.t.astype(jnp.float32) / state.scenario.max_steps, 0.0, 1.0)[None]
