@@ -8,12 +8,11 @@ each writes its own files there.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
 
 from alpmbd import validation
-from alpmbd.experiments import common, generalization, table2
+from alpmbd.experiments import command, generalization, table2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,6 +29,8 @@ class DemoConfig:
         validation.check_int_at_least("seeds", self.seeds, 1)
 
 
+COMMAND = "demo"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = DemoConfig
 
 
@@ -61,24 +62,19 @@ def format_summary(payload: dict) -> str:
     )
 
 
-def _cmd(args: argparse.Namespace) -> int:
-    config = DemoConfig()
-    out = common.out_dir(args, "demo")
-    print(header(config))
-    payload = run(config, out, progress=not args.quiet)
-    print(format_summary(payload))
-    print(f"\nresults: {out / 'table2' / 'table2.md'}, {out / 'table2' / 'table2.json'}")
-    print(f"figures: {out / 'table2' / 'table2.png'}, {out / 'generalize' / 'generalization.png'}")
-    return 0
-
-
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd demo`` (``--quiet``, ``--out``)."""
-    p = subparsers.add_parser(
-        "demo",
+    """Register ``alpmbd demo`` (``--quiet``, ``--out``) through :func:`alpmbd.experiments.command.add_command`:
+    :func:`header`, the run, its summary, then the tables' and figures' paths."""
+    command.add_command(
+        subparsers,
+        __name__,
         help="the README's demo: ALP-MBD with the shipped policy on the S and oval tracks",
         description="Run the README's demo: Table II (VP-, LP- and ALP-MBD on the S track) and the generalization "
         "run (the shipped ALP policy on the oval track), each written into its own subfolder of --out.",
+        outputs=(
+            ("", ()),
+            ("results", ("table2/table2.md", "table2/table2.json")),
+            ("figures", ("table2/table2.png", "generalize/generalization.png")),
+        ),
+        header=header,
     )
-    common.add_run_args(p, "demo")
-    p.set_defaults(func=_cmd)

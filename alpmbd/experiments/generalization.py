@@ -17,7 +17,6 @@ most likely actions on the per-step path and writes:
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
 
@@ -25,7 +24,8 @@ import numpy as np
 
 from alpmbd import io, provenance, validation
 from alpmbd.evaluation import statistics
-from alpmbd.experiments import adaptive_run, common, compute_map, table2
+from alpmbd.experiments import adaptive_run, command, common, compute_map, table2
+from alpmbd.experiments.config_args import option
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import vehicle
 from alpmbd.tasks.vehicle import track_files
@@ -33,7 +33,8 @@ from alpmbd.tasks.vehicle import track_files
 
 @dataclasses.dataclass(frozen=True)
 class GeneralizationConfig:
-    """The generalization run.
+    """The generalization run (the fields declared with :func:`~alpmbd.experiments.config_args.option` are
+    ``alpmbd generalize``'s options).
 
     Attributes:
       policy: folder of the trained policy.
@@ -45,13 +46,13 @@ class GeneralizationConfig:
       oracle: also ask the oracle, at every state of seed 0, what it would choose.
     """
 
-    policy: str = str(SHIPPED_POLICY)
-    track: str = "oval"
-    seeds: int = 1
+    policy: str = option(str(SHIPPED_POLICY), "trained policy folder", metavar="DIR", shown="the shipped one")
+    track: str = option("oval", "oval, s, eight, gen-<seed> or FILE.json")
+    seeds: int = option(1, "episodes >= 1")
     near_m: float = 3.0
     seed: int = 0
-    temperature: float = vehicle.TEMPERATURE
-    oracle: bool = False
+    temperature: float = option(vehicle.TEMPERATURE, "the sampler's softmax weighting temperature > 0")
+    oracle: bool = option(False, "also the oracle's choice at every state of seed 0 (where_compute_goes.png)")
 
     def __post_init__(self) -> None:
         track_files.resolve_track(self.track)  # a registered name, gen-<seed> or a .json file
@@ -60,6 +61,8 @@ class GeneralizationConfig:
         validation.check_positive("temperature", self.temperature)
 
 
+COMMAND = "generalize"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = GeneralizationConfig
 
 
@@ -172,44 +175,15 @@ def format_summary(payload: dict) -> str:
     )
 
 
-def _cmd(args: argparse.Namespace) -> int:
-    config = GeneralizationConfig(
-        policy=args.policy or str(SHIPPED_POLICY),
-        track=args.track,
-        seeds=args.seeds,
-        temperature=args.temperature,
-        oracle=args.oracle,
-    )
-    out = common.out_dir(args, "generalize")
-    payload = run(config, out, progress=not args.quiet)
-    print(format_summary(payload))
-    print(f"results: {out / 'generalization.json'}\nfigure:  {out / 'generalization.png'}")
-    return 0
-
-
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--temperature``, ``--quiet``,
-    ``--out``)."""
-    p = subparsers.add_parser(
-        "generalize",
+    """Register ``alpmbd generalize`` (``--policy``, ``--track``, ``--seeds``, ``--temperature``, ``--oracle``,
+    ``--quiet``, ``--out``) through :func:`alpmbd.experiments.command.add_command`."""
+    command.add_command(
+        subparsers,
+        __name__,
         help="the ALP policy on a track it never saw (oval by default)",
         description="Run a trained ALP policy (the shipped one, trained on generated tracks, by default) on a track "
         "it was not trained on; "
         "writes the episodes' summary, a figure and config.json to --out.",
+        outputs=(("results", ("generalization.json",)), ("figure", ("generalization.png",))),
     )
-    p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
-    p.add_argument("--track", default="oval", help="oval, s, eight, gen-<seed> or FILE.json [oval]")
-    p.add_argument("--seeds", type=int, default=1, help="episodes >= 1 [1]")
-    p.add_argument(
-        "--temperature",
-        type=float,
-        default=vehicle.TEMPERATURE,
-        help=f"the sampler's softmax weighting temperature > 0 [{vehicle.TEMPERATURE}]",
-    )
-    p.add_argument(
-        "--oracle",
-        action="store_true",
-        help="also the oracle's choice at every state of seed 0 (where_compute_goes.png)",
-    )
-    common.add_run_args(p, "generalize")
-    p.set_defaults(func=_cmd)

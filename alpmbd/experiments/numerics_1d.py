@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import io, methods, sampler, validation
-from alpmbd.experiments import common
+from alpmbd.experiments import command, common
 from alpmbd.tasks import numeric
 
 ENVELOPE_OPTIMA = (-(0.5**0.25), 0.5**0.25)
@@ -54,6 +54,8 @@ class Numerics1DConfig:
         validation.check_int_at_least("num_samples", self.num_samples, 1)
 
 
+COMMAND = "numerics"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = Numerics1DConfig
 
 QUICK = Numerics1DConfig(seeds=20, num_samples=512)
@@ -234,24 +236,25 @@ def config_from_args(quick: bool, seeds: int | None) -> Numerics1DConfig:
     return config
 
 
-def _cmd(args: argparse.Namespace) -> int:
-    config = config_from_args(args.quick, args.seeds)
-    out = common.out_dir(args, "numerics")
-    payload = run(config, out)
-    print(format_summary(payload))
-    print(f"results: {out / 'numerics_1d.json'}\nfigure:  {out / 'numerics_1d.png'}")
-    return 0
+def _config(args: argparse.Namespace) -> Numerics1DConfig:
+    return config_from_args(args.quick, args.seeds)
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="20 seeds, 512 samples (default: 100 seeds, 1024)")
+    p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (>= 1)")
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd numerics`` (``--quick``, ``--seeds``, ``--out``)."""
-    p = subparsers.add_parser(
-        "numerics",
+    """Register ``alpmbd numerics`` (``--quick``, ``--seeds``, ``--quiet``, ``--out``) through
+    :func:`alpmbd.experiments.command.add_command`."""
+    command.add_command(
+        subparsers,
+        __name__,
         help="the paper's 1-D numerical study (Fig. 1-D)",
         description="Run the paper's 1-D numerical study (Fig. 1-D) over many seeds; writes numerics_1d.json, "
         "numerics_1d.png and config.json to --out.",
+        outputs=(("results", ("numerics_1d.json",)), ("figure", ("numerics_1d.png",))),
+        arguments=_arguments,
+        make_config=_config,
     )
-    p.add_argument("--quick", action="store_true", help="20 seeds, 512 samples (default: 100 seeds, 1024)")
-    p.add_argument("--seeds", type=int, default=None, help="override the number of seeds (>= 1)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder [runs/numerics-<time>]")
-    p.set_defaults(func=_cmd)

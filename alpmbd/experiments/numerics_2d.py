@@ -39,7 +39,8 @@ import jax
 from alpmbd import io, validation
 from alpmbd.adaptive import reinforce
 from alpmbd.adaptive.spaces import SPACE_LABELS
-from alpmbd.experiments import common
+from alpmbd.experiments import command, common
+from alpmbd.experiments.config_args import config_kwargs
 from alpmbd.experiments.numerics_2d_config import (
     METHODS,
     NEAR_RADIUS,
@@ -56,6 +57,7 @@ from alpmbd.experiments.numerics_2d_solve import evaluate, problem_summary, qual
 from alpmbd.tasks import numeric2d
 
 __all__ = [
+    "COMMAND",
     "METHODS",
     "NEAR_RADIUS",
     "PAPER",
@@ -74,6 +76,9 @@ __all__ = [
     "solve_seeds",
     "write_curve_csv",
 ]
+
+COMMAND = "numerics2d"
+"""The ``alpmbd`` subcommand this module registers."""
 
 
 def _progress(desc: str, enabled: bool):
@@ -154,27 +159,29 @@ def run(config: Numerics2DConfig, out: str | Path, progress: bool = True) -> dic
     return payload
 
 
-def _cmd(args: argparse.Namespace) -> int:
-    base = QUICK if args.quick else Numerics2DConfig()
+def _config(args: argparse.Namespace) -> Numerics2DConfig:
+    """:data:`QUICK` or the full budget, with the options (``--seed``) in place of its fields."""
     validation.check_int_at_least("--seed", args.seed, 0)
-    config = dataclasses.replace(base, seed=args.seed)
-    out = common.out_dir(args, "numerics2d")
-    payload = run(config, out, progress=not args.quiet)
-    print(format_summary(payload))
-    print(f"results: {out / 'numerics_2d.json'}\nfigure:  {out / 'numerics_2d.png'}")
-    print(f"curve:   {out / 'learning_curve.csv'}")
-    return 0
+    base = QUICK if args.quick else Numerics2DConfig()
+    return dataclasses.replace(base, **config_kwargs(Numerics2DConfig, args))
 
 
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd numerics2d`` (``--out DIR``, ``--quick``, ``--seed``, ``--quiet``)."""
-    p = subparsers.add_parser(
-        "numerics2d",
+    """Register ``alpmbd numerics2d`` (``--seed``, ``--quick``, ``--quiet``, ``--out``) through
+    :func:`alpmbd.experiments.command.add_command`."""
+    command.add_command(
+        subparsers,
+        __name__,
         help="the paper's 2-D REINFORCE study (Fig. 2-D): ALP-MBD vs AVP-MBD",
         description="Run the paper's 2-D study (Fig. 2-D): train ALP-MBD and AVP-MBD schedulers with REINFORCE, "
         "then evaluate them; writes the results and figures to --out.",
+        outputs=(
+            ("results", ("numerics_2d.json",)),
+            ("figure", ("numerics_2d.png",)),
+            ("curve", ("learning_curve.csv",)),
+        ),
+        arguments=lambda p: p.add_argument(
+            "--quick", action="store_true", help="2 training seeds, 50 evaluation seeds (default: 10 and 200)"
+        ),
+        make_config=_config,
     )
-    p.add_argument("--quick", action="store_true", help="2 training seeds, 50 evaluation seeds (default: 10 and 200)")
-    p.add_argument("--seed", type=int, default=0, help="base seed, >= 0 [0]")
-    common.add_run_args(p, "numerics2d")
-    p.set_defaults(func=_cmd)

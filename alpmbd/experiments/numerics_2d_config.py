@@ -7,6 +7,7 @@ import dataclasses
 from alpmbd import sampler, schedules, validation
 from alpmbd.adaptive import reinforce
 from alpmbd.adaptive.spaces import Space, make_space
+from alpmbd.experiments.config_args import option
 from alpmbd.tasks import numeric2d
 
 METHODS = ("avp", "alp")
@@ -29,7 +30,8 @@ NEAR_RADIUS = 0.2
 
 @dataclasses.dataclass(frozen=True)
 class Numerics2DConfig:
-    """Budget of the 2-D study.
+    """Budget of the 2-D study (``seed``, declared with :func:`~alpmbd.experiments.config_args.option`, is
+    ``alpmbd numerics2d``'s ``--seed``).
 
     Attributes:
       reinforce: REINFORCE hyperparameters, shared by ALP-MBD and AVP-MBD.
@@ -48,7 +50,7 @@ class Numerics2DConfig:
     eval_seeds: int = 200
     num_samples: int = numeric2d.NUM_SAMPLES
     temperature: float = numeric2d.TEMPERATURE
-    seed: int = 0
+    seed: int = option(0, "base seed, >= 0")
 
     def __post_init__(self) -> None:
         validation.check_int_at_least("T_min", self.T_min, 2)

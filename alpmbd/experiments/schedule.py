@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from alpmbd import schedules, validation
-from alpmbd.experiments import common
+from alpmbd.experiments import command, common
+from alpmbd.experiments.config_args import option
 
 KINDS = ("vp", "lp")
 """Schedules the command shows."""
@@ -23,7 +24,8 @@ KINDS = ("vp", "lp")
 
 @dataclasses.dataclass(frozen=True)
 class ScheduleConfig:
-    """Which schedule to show.
+    """Which schedule to show (the fields are ``alpmbd schedule``'s arguments, declared with
+    :func:`~alpmbd.experiments.config_args.option`).
 
     Attributes:
       kind: ``"vp"`` or ``"lp"``.
@@ -33,11 +35,11 @@ class ScheduleConfig:
       sigma_max: LP's top std > 0; None = ``schedules.DEFAULT_SIGMA_MAX``; LP only.
     """
 
-    kind: str
-    T: int
-    beta0: float | None = None
-    beta1: float | None = None
-    sigma_max: float | None = None
+    kind: str = option(dataclasses.MISSING, None, flag="kind", choices=KINDS)
+    T: int = option(dataclasses.MISSING, "number of noise levels, clean level included (>= 2)")
+    beta0: float | None = option(None, "VP first beta in (0, 1)", shown=str(schedules.DEFAULT_BETA0))
+    beta1: float | None = option(None, "VP last beta in (0, 1)", shown=str(schedules.DEFAULT_BETA1))
+    sigma_max: float | None = option(None, "LP max std > 0", shown=str(schedules.DEFAULT_SIGMA_MAX))
 
     def __post_init__(self) -> None:
         validation.check_choice("kind", self.kind, KINDS)
@@ -61,6 +63,8 @@ class ScheduleConfig:
         return schedules.make_schedule("lp", sigma_max=sigma_max)
 
 
+COMMAND = "schedule"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = ScheduleConfig
 
 
@@ -147,7 +151,7 @@ def plot(payload: dict, path: str | Path) -> Path:
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    config = ScheduleConfig(args.kind, args.T, beta0=args.beta0, beta1=args.beta1, sigma_max=args.sigma_max)
+    config = command.config_from_args(__name__, args)
     target = plot_path(args.plot) if args.plot else None  # checked before anything is printed or written
     payload = run(config)
     print(json.dumps(payload, allow_nan=False) if args.json else format_summary(payload))
@@ -158,21 +162,23 @@ def _cmd(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd schedule {vp,lp} --T N [--beta0 --beta1 | --sigma-max] [--json] [--plot FILE]``."""
-    p = subparsers.add_parser(
-        "schedule",
-        help="print a schedule's proposal std per level (0 .. T-1)",
-        description="Print the VP or LP schedule's proposal std per level (0 .. T-1) as a table or JSON; "
-        "with --plot, also save a plot of it (nothing else is written).",
-    )
-    p.add_argument("kind", choices=list(KINDS))
-    p.add_argument("--T", type=int, required=True, help="number of noise levels, clean level included (>= 2)")
-    p.add_argument("--beta0", type=float, default=None, help=f"VP first beta in (0, 1) [{schedules.DEFAULT_BETA0}]")
-    p.add_argument("--beta1", type=float, default=None, help=f"VP last beta in (0, 1) [{schedules.DEFAULT_BETA1}]")
-    p.add_argument("--sigma-max", type=float, default=None, help=f"LP max std > 0 [{schedules.DEFAULT_SIGMA_MAX}]")
+def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help='print {"kind", "T", "std": [level 0 .. T-1]}')
     p.add_argument(
         "--plot", default=None, metavar="FILE", help="also save a plot of the stds (.png, .pdf, .svg...; none: .png)"
     )
-    p.set_defaults(func=_cmd)
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd schedule {vp,lp} --T N [--beta0 --beta1 | --sigma-max] [--json] [--plot FILE]``: its
+    parser through :func:`alpmbd.experiments.command.add_command`, its own handler (no run folder; it prints)."""
+    command.add_command(
+        subparsers,
+        __name__,
+        help="print a schedule's proposal std per level (0 .. T-1)",
+        description="Print the VP or LP schedule's proposal std per level (0 .. T-1) as a table or JSON; "
+        "with --plot, also save a plot of it (nothing else is written).",
+        arguments=_arguments,
+        handler=_cmd,
+        run_args=False,
+    )

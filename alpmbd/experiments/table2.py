@@ -13,7 +13,6 @@ Writes ``table2.md``, ``table2.json``, ``table2.png`` (ALP-MBD's trajectory colo
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,8 @@ from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
 from alpmbd.evaluation import risk
-from alpmbd.experiments import adaptive_run, common, vehicle_tracking
+from alpmbd.experiments import adaptive_run, command, common, vehicle_tracking
+from alpmbd.experiments.config_args import option
 from alpmbd.policies import SHIPPED_POLICY
 from alpmbd.tasks import vehicle
 from alpmbd.tasks.vehicle import track_files
@@ -47,7 +47,8 @@ PAPER_TABLE2 = [
 
 @dataclasses.dataclass(frozen=True)
 class Table2Config:
-    """The Table II evaluation.
+    """The Table II evaluation (the fields declared with :func:`~alpmbd.experiments.config_args.option` are
+    ``alpmbd table2``'s options).
 
     Attributes:
       policy: folder of the ALP policy (``policy.npz`` + ``policy.json``).
@@ -61,16 +62,16 @@ class Table2Config:
       seed: base seed; episode ``i`` of every method uses ``key(seed + i)``.
     """
 
-    policy: str = str(SHIPPED_POLICY)
-    track: str = "s"
-    seeds: int = 5
+    policy: str = option(str(SHIPPED_POLICY), "trained policy folder", metavar="DIR", shown="the shipped one")
+    track: str = option("s", "s, oval, eight, gen-<seed> or FILE.json")
+    seeds: int = option(5, "episodes per method >= 1")
     T: int = 17
     sigma_max: float = 1.8
     beta0: float = 1e-4
     beta1: float = 1e-2
     num_samples: int = 100
     horizon: int = 50
-    temperature: float = vehicle.TEMPERATURE
+    temperature: float = option(vehicle.TEMPERATURE, "the sampler's softmax weighting temperature > 0, every method")
     deterministic: bool = True
     seed: int = 0
 
@@ -81,6 +82,8 @@ class Table2Config:
         validation.check_positive("temperature", self.temperature)
 
 
+COMMAND = "table2"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = Table2Config
 
 
@@ -305,34 +308,14 @@ def format_summary(payload: dict) -> str:
     return to_markdown(payload)
 
 
-def _cmd(args: argparse.Namespace) -> int:
-    defaults = Table2Config()
-    config = Table2Config(
-        policy=args.policy or defaults.policy, seeds=args.seeds, track=args.track, temperature=args.temperature
-    )
-    out = common.out_dir(args, "table2")
-    payload = run(config, out, progress=not args.quiet)
-    print(format_summary(payload))
-    print(f"results: {out / 'table2.json'}, {out / 'table2.md'}\nfigure:  {out / 'table2.png'}")
-    return 0
-
-
 def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd table2`` (``--policy``, ``--track``, ``--seeds``, ``--quiet``, ``--out``)."""
-    p = subparsers.add_parser(
-        "table2",
+    """Register ``alpmbd table2`` (``--policy``, ``--track``, ``--seeds``, ``--temperature``, ``--quiet``,
+    ``--out``) through :func:`alpmbd.experiments.command.add_command`."""
+    command.add_command(
+        subparsers,
+        __name__,
         help="the paper's Table II: VP-MBD, LP-MBD and ALP-MBD on the S track",
         description="Run the paper's Table II: VP-MBD, LP-MBD and ALP-MBD (the shipped policy by default) on one "
         "track; writes the table, its JSON and config.json to --out.",
+        outputs=(("results", ("table2.json", "table2.md")), ("figure", ("table2.png",))),
     )
-    p.add_argument("--policy", default=None, metavar="DIR", help="trained policy folder [the shipped one]")
-    p.add_argument("--track", default="s", help="s, oval, eight, gen-<seed> or FILE.json [s]")
-    p.add_argument("--seeds", type=int, default=5, help="episodes per method >= 1 [5]")
-    p.add_argument(
-        "--temperature",
-        type=float,
-        default=vehicle.TEMPERATURE,
-        help=f"the sampler's softmax weighting temperature > 0, every method [{vehicle.TEMPERATURE}]",
-    )
-    common.add_run_args(p, "table2")
-    p.set_defaults(func=_cmd)
