@@ -36,8 +36,8 @@ from typing import Any
 from alpmbd import io, provenance, validation
 from alpmbd.evaluation import pareto_plot, sweep_target, task_evaluation, track_sets
 from alpmbd.evaluation.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
-from alpmbd.experiments import common, evaluate, sweep_points
-from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
+from alpmbd.experiments import command, common, evaluate, sweep_points
+from alpmbd.experiments.config_args import config_kwargs, option
 from alpmbd.experiments.sweep_points import POINTS_BOOK, point_row  # noqa: F401  (re-exported)
 from alpmbd.tasks import registry, vehicle
 
@@ -204,6 +204,8 @@ class SweepConfig:
         return QUICK_GRID if self.quick else FULL_GRID
 
 
+COMMAND = "sweep"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = SweepConfig
 
 
@@ -314,9 +316,10 @@ def format_summary(payload: dict) -> str:
     )
 
 
-def _cmd(args: argparse.Namespace) -> int:
+def _config(args: argparse.Namespace) -> SweepConfig:
+    """The config of the options, ``--policies``, the task's and the sampler's arguments."""
     policies = tuple(p.strip() for p in args.policies.split(",") if p.strip()) if args.policies else ()
-    config = SweepConfig(
+    return SweepConfig(
         **config_kwargs(SweepConfig, args),
         policies=policies,
         num_samples=args.samples,
@@ -327,24 +330,9 @@ def _cmd(args: argparse.Namespace) -> int:
         task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
         imports=tuple(args.imports or ()),
     )
-    out = common.out_dir(args, "sweep")
-    payload = run(config, out, progress=not args.quiet)
-    print(format_summary(payload))
-    print(f"results: {out / 'sweep.json'}, {out / 'pareto.md'}\nfigure:  {out / 'pareto.png'}")
-    return 0
 
 
-def add_subcommand(subparsers) -> None:
-    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, ``--task``, sizes, ``--quiet``,
-    ``--out``)."""
-    p = subparsers.add_parser(
-        "sweep",
-        help="the LP/VP/MPPI/CEM schedule grid on a track set (val by default) and its Pareto front",
-        description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on a track set "
-        "(val by default) or on a registered task's random starts (--task); writes each grid point as it "
-        "finishes, the Pareto front and config.json to --out (rerun to resume).",
-    )
-    add_config_args(p, SweepConfig)
+def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policies", default=None, metavar="DIR,...", help="evaluate output or policy folders (ALP points)")
     common.add_task_args(
         p,
@@ -352,5 +340,19 @@ def add_subcommand(subparsers) -> None:
         "repeatable",
     )
     evaluate.add_sampler_args(p)
-    common.add_run_args(p, "sweep")
-    p.set_defaults(func=_cmd)
+
+
+def add_subcommand(subparsers) -> None:
+    """Register ``alpmbd sweep`` (tracks, seeds, ``--policies``, ``--quick``, ``--task``, sizes, ``--quiet``,
+    ``--out``) through :func:`alpmbd.experiments.command.add_command`."""
+    command.add_command(
+        subparsers,
+        __name__,
+        help="the LP/VP/MPPI/CEM schedule grid on a track set (val by default) and its Pareto front",
+        description="Evaluate a grid of LP/VP/MPPI/CEM schedules (and any given ALP policies) on a track set "
+        "(val by default) or on a registered task's random starts (--task); writes each grid point as it "
+        "finishes, the Pareto front and config.json to --out (rerun to resume).",
+        outputs=(("results", ("sweep.json", "pareto.md")), ("figure", ("pareto.png",))),
+        arguments=_arguments,
+        make_config=_config,
+    )

@@ -19,8 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from alpmbd import io, methods, mpc, schedules, validation
-from alpmbd.experiments import common, method_args
-from alpmbd.experiments.config_args import add_config_args, config_kwargs, option
+from alpmbd.experiments import command, common, method_args
+from alpmbd.experiments.config_args import config_kwargs, option
 from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
 from alpmbd.tasks.vehicle import tracks as tracks_lib
@@ -93,6 +93,8 @@ class VehicleRunConfig:
         return spec.build(params, num_samples=self.num_samples, temperature=self.temperature)
 
 
+COMMAND = "vehicle"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = VehicleRunConfig
 
 
@@ -294,34 +296,35 @@ def format_summary(payload: dict) -> str:
     return "\n".join(lines)
 
 
-def _cmd(args: argparse.Namespace) -> int:
+def _config(args: argparse.Namespace) -> VehicleRunConfig:
+    """The config of the options, the method parameters' flags and ``--import``."""
     given = method_args.given_params(args)
     method_args.check_params(given, [args.method])
     fields, params = method_args.split_params(given, PARAM_FIELDS)
-    config = VehicleRunConfig(
+    return VehicleRunConfig(
         **config_kwargs(VehicleRunConfig, args),
         **fields,
         params=params,
         imports=tuple(args.imports or ()),
     )
-    out = common.out_dir(args, "vehicle")
-    payload = run(config, out, progress=not args.quiet)
-    print(format_summary(payload))
-    print(f"results: {out / 'vehicle.json'}\nfigure:  {out / 'vehicle.png'}\nanimation: {out / 'vehicle.gif'}")
-    return 0
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    method_args.add_method_args(p)
+    common.add_import_arg(p, "outside methods call register_method")
 
 
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd vehicle`` (method, track, the method parameters' flags of
-    :func:`alpmbd.experiments.method_args.add_method_args`, seeds, sizes, ``--import``, ``--quiet``, ``--out``)."""
-    p = subparsers.add_parser(
-        "vehicle",
+    :func:`alpmbd.experiments.method_args.add_method_args`, seeds, sizes, ``--import``, ``--quiet``, ``--out``)
+    through :func:`alpmbd.experiments.command.add_command`."""
+    command.add_command(
+        subparsers,
+        __name__,
         help="receding-horizon vehicle tracking with a fixed-schedule method",
         description="Run receding-horizon vehicle tracking with one fixed-schedule method over several seeds; "
         "writes vehicle.json, vehicle.png, vehicle.gif and config.json to --out.",
+        outputs=(("results", ("vehicle.json",)), ("figure", ("vehicle.png",)), ("animation", ("vehicle.gif",))),
+        arguments=_arguments,
+        make_config=_config,
     )
-    add_config_args(p, VehicleRunConfig)
-    method_args.add_method_args(p)
-    common.add_import_arg(p, "outside methods call register_method")
-    common.add_run_args(p, "vehicle")
-    p.set_defaults(func=_cmd)
