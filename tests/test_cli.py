@@ -1,7 +1,11 @@
 """The CLI: every experiment's subcommand, schedule output, the demo's wiring, and one-sentence errors with exit 2."""
 
 import argparse
+import dataclasses
+import importlib
+import inspect
 import json
+import pkgutil
 import subprocess
 import sys
 
@@ -16,22 +20,37 @@ def _subcommands(parser):
     return action.choices
 
 
-def test_the_parser_has_one_subcommand_per_experiment_in_order():
-    assert list(_subcommands(cli.build_parser())) == [
-        "schedule",
-        "numerics",
-        "numerics2d",
-        "table1",
-        "vehicle",
-        "train",
-        "table2",
-        "generalize",
-        "evaluate",
-        "sweep",
-        "book",
-        "demo",
-    ]
-    assert len(experiments.EXPERIMENTS) == 12
+EXPERIMENT_MODULES = [importlib.import_module(f"alpmbd.experiments.{name}") for name in experiments.EXPERIMENTS]
+
+
+def test_each_experiment_registers_exactly_its_one_subcommand_and_the_parser_lists_them_in_order():
+    names = []
+    for module in EXPERIMENT_MODULES:
+        sub = argparse.ArgumentParser().add_subparsers(dest="command")
+        module.add_subcommand(sub)
+        assert list(sub.choices) == [module.COMMAND], module.__name__
+        assert callable(sub.choices[module.COMMAND].get_default("func")), module.__name__
+        names.append(module.COMMAND)
+    assert len(set(names)) == len(names) == len(set(experiments.EXPERIMENTS)) == len(experiments.EXPERIMENTS) > 0
+    assert list(_subcommands(cli.build_parser())) == names
+
+
+def test_every_experiment_module_has_the_shape_of_a_command():
+    for module in EXPERIMENT_MODULES:
+        name = module.__name__
+        assert dataclasses.is_dataclass(module.Config) and module.Config.__dataclass_params__.frozen, name
+        assert list(inspect.signature(module.run).parameters)[:3] == ["config", "out", "progress"], name
+        assert callable(module.format_summary) and callable(module.add_subcommand), name
+        assert isinstance(module.COMMAND, str) and module.COMMAND, name
+
+
+def test_every_module_that_registers_a_subcommand_is_an_experiment():
+    found = []
+    for info in pkgutil.iter_modules(experiments.__path__):
+        module = importlib.import_module(f"alpmbd.experiments.{info.name}")
+        if hasattr(module, "add_subcommand"):
+            found.append(info.name)
+    assert sorted(found) == sorted(experiments.EXPERIMENTS)
 
 
 def test_schedule_json_lists_levels_0_to_T_minus_1(capsys):

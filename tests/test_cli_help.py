@@ -1,10 +1,11 @@
 """Every subcommand's ``--help`` has a description, and lists the values of options that take one of a set."""
 
 import argparse
+import importlib
 
 import pytest
 
-from alpmbd import cli, methods
+from alpmbd import cli, experiments, methods
 from alpmbd.adaptive.spaces import space_kinds
 from alpmbd.experiments.table1 import config as table1_config
 from alpmbd.tasks import brax_tasks, vehicle
@@ -40,11 +41,18 @@ def _help(command: str, capsys) -> str:
     return capsys.readouterr().out
 
 
-def test_every_experiment_is_a_subcommand():
-    assert set(SUBCOMMANDS) >= {
-        "schedule", "numerics", "numerics2d", "table1", "vehicle", "train", "table2", "generalize", "evaluate",
-        "sweep", "demo",
-    }  # fmt: skip
+def test_every_experiment_is_a_subcommand_with_a_line_in_the_top_help(capsys):
+    declared = [importlib.import_module(f"alpmbd.experiments.{name}").COMMAND for name in experiments.EXPERIMENTS]
+    assert list(SUBCOMMANDS) == declared and len(declared) == len(experiments.EXPERIMENTS) > 0
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--help"])
+    assert exit_.value.code == 0
+    text = capsys.readouterr().out
+    (action,) = [a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    helps = {a.dest: a.help for a in action._choices_actions}
+    flat = "".join(text.split())  # argparse wraps long lines, also at a hyphen
+    for command in SUBCOMMANDS:
+        assert helps[command] and command + "".join(helps[command].split()) in flat, command
 
 
 @pytest.mark.parametrize("command", SUBCOMMANDS)

@@ -57,3 +57,26 @@ def test_a_commands_defaults_are_its_configs(command, cls):
     assert fields and config_args.config_kwargs(cls, args) == {f.name: getattr(cls(), f.name) for f in fields}
     if command == "vehicle":
         assert tuple(action.choices[command]._option_string_actions["--method"].choices) == methods.method_names()
+
+
+def test_every_option_field_of_every_commands_config_is_an_argument_of_its_subcommand():
+    import importlib
+
+    from alpmbd import experiments
+
+    (action,) = [a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    declaring = []
+    for name in experiments.EXPERIMENTS:
+        module = importlib.import_module(f"alpmbd.experiments.{name}")
+        by_dest = {a.dest: a for a in action.choices[module.COMMAND]._actions}
+        for f in config_args.option_fields(module.Config):
+            arg = by_dest[config_args.dest_of(f)]
+            flag = config_args.flag_of(f)
+            assert arg.option_strings == ([flag] if flag.startswith("-") else []), (name, f.name)
+            required = f.default is dataclasses.MISSING
+            assert arg.required == required, (name, f.name)
+            if not required:
+                assert arg.default == (None if f.metadata["shown"] is not None else f.default), (name, f.name)
+            assert (arg.help or "").startswith(f.metadata["help"] or ""), (name, f.name)
+            declaring.append(module.COMMAND)
+    assert {"schedule", "numerics2d", "vehicle", "table2", "generalize", "sweep"} <= set(declaring)

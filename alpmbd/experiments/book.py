@@ -65,6 +65,8 @@ class BookConfig:
         return named
 
 
+COMMAND = "book"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = BookConfig
 
 
@@ -111,7 +113,7 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd book {pack,unpack,list} BOOK [FOLDER...] [--root DIR] [--name NAME...]``."""
     p = subparsers.add_parser(
-        "book",
+        COMMAND,
         help="run folders into one book of compact records (.jsonl) and back",
         description="Pack run folders (e.g. alpmbd evaluate outputs) into one book of compact records, one JSON "
         "line per run, unpack records back into folders, or list a book's records.",

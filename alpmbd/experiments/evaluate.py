@@ -74,6 +74,8 @@ from alpmbd.experiments import common, method_args
 from alpmbd.experiments.evaluate_config import PARAM_FIELDS, EvaluateConfig
 from alpmbd.tasks import registry, vehicle
 
+COMMAND = "evaluate"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = EvaluateConfig
 
 
@@ -159,7 +161,7 @@ def _cmd(args: argparse.Namespace) -> int:
         imports=tuple(args.imports or ()),
         episodes=args.episodes,
     )
-    out = common.out_dir(args, "evaluate")
+    out = common.out_dir(args, COMMAND)
     payload = run(config, out, progress=not args.quiet)
     if config.task != registry.VEHICLE:
         print(task_evaluation.format_summary(payload))
@@ -222,7 +224,7 @@ def add_subcommand(subparsers) -> None:
     """Register ``alpmbd evaluate`` (``--policy DIR | --method M [--T] [--<param> ...]``, tracks, seeds); the method
     parameters' flags come from the registered methods (:func:`alpmbd.experiments.method_args.add_method_args`)."""
     p = subparsers.add_parser(
-        "evaluate",
+        COMMAND,
         help="one method or policy on a track set (the 50 validation tracks by default), episodes batched",
         description="Evaluate one trained policy or fixed-schedule method on a track set (the 50 validation tracks "
         "by default), episodes batched; writes episodes.json, summary.json and config.json to --out.",
@@ -287,5 +289,5 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--episodes", type=int, default=32, help="a non-vehicle task's episodes >= 1 [32]")
     add_guard_args(p)
     add_sampler_args(p)
-    common.add_run_args(p, "evaluate")
+    common.add_run_args(p, COMMAND)
     p.set_defaults(func=_cmd)

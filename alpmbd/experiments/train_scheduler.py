@@ -182,6 +182,8 @@ def summary(rows: list[dict], last: int = 5) -> dict[str, Any]:
     return {"first": {k: mean(first, k) for k in keys}, "last": {k: mean(final, k) for k in keys}}
 
 
+COMMAND = "train"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = TrainConfig
 
 
@@ -302,7 +304,7 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommand(subparsers) -> None:
     """Register ``alpmbd train`` (scheduler, track, steps, ``w_T``, PPO sizes, seed, ``--resume``, ``--out``)."""
     p = subparsers.add_parser(
-        "train",
+        COMMAND,
         help="train the ALP/AVP scheduler with PPO on the vehicle task or any registered task",
         description="Train an ALP or AVP noise scheduler with PPO on a schedulable task (the vehicle by default); "
         "writes the policy, checkpoints, curve.csv, config.json and provenance.json to the run folder "

@@ -63,6 +63,8 @@ from alpmbd.experiments.table1.runner import Runner
 from alpmbd.experiments.table1.sweep import run
 from alpmbd.tasks import brax_tasks
 
+COMMAND = "table1"
+"""The ``alpmbd`` subcommand this module registers."""
 Config = Table1Config
 """The experiment contract's name for :class:`Table1Config`."""
 
@@ -154,7 +156,7 @@ def _cmd(args: argparse.Namespace) -> int:
         params=params,
         imports=tuple(args.imports or ()),
     )
-    out = common.out_dir(args, "table1")  # an --out that is an existing file: one sentence, nothing done
+    out = common.out_dir(args, COMMAND)  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
     records = None if args.records is None else Path(args.records)
     payload = run(config, out, progress=not args.quiet, records=records, report_only=args.report_only)
@@ -183,7 +185,7 @@ def add_subcommand(subparsers) -> None:
     scales = " or ".join(f"{name} (N={v.num_samples}, T={v.T}, H={v.horizon})" for name, v in b.items())
     temperatures = ", ".join(f"{s.name} {s.temperature}" for s in map(brax_tasks.get_task_spec, brax_tasks.TASKS))
     p = subparsers.add_parser(
-        "table1",
+        COMMAND,
         help="the paper's Table I: open-loop Brax trajectory optimization",
         description="Run the paper's Table I: open-loop trajectory optimization of each method on each Brax task "
         "and seed; writes every cell as it finishes (rerun to resume), the table, figures and config.json to --out.",
@@ -246,5 +248,5 @@ def add_subcommand(subparsers) -> None:
         "written as cells finish, and cells found there are not run again [none]",
     )
     common.add_import_arg(p, "outside methods call register_method")
-    common.add_run_args(p, "table1")
+    common.add_run_args(p, COMMAND)
     p.set_defaults(func=_cmd)
