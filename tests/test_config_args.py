@@ -1,5 +1,5 @@
 """A command's options come from its Config dataclass (:mod:`alpmbd.experiments.config_args`): name, type, default,
-help and choices declared once on the field; ``vehicle`` and ``sweep`` build theirs so."""
+help and choices declared once on the field; the commands on :mod:`alpmbd.experiments.command` build theirs so."""
 
 from __future__ import annotations
 
