@@ -3,7 +3,7 @@
 Prints one JSON object with
 * the median / p95 latency after compile of one LP-MBD control step (``T = 17``, ``N = 100``,
   ``H = 50``; the compiled call) on a traffic scenario with 0, 2, 4 and 8 other vehicles
-  (each padded to exactly that many, so the collision test runs over that many rows), and on
+  (each padded to exactly that many, so the collision test runs over that many rows; 0: one empty row), and on
   the vehicle task's S track (one static obstacle; the baseline, same process), and each
   ratio to the baseline;
 * environment steps per second of a PPO iteration (rollout of ``num_envs x num_steps`` MPC
