@@ -1,0 +1,42 @@
+"""Commit finished training runs compactly: ``policy.json``/``policy.npz`` under ``results/training/<run>/``,
+the run's curve and provenance as one record of ``results/training/runs.jsonl``.
+
+Run from the repository root: ``python studies/pack_training.py runs/RUN [runs/RUN ...]``. A run that is not
+finished (no ``policy.json``) is refused; the optimizer checkpoint is not kept.
+"""
+
+import csv
+import shutil
+import sys
+from pathlib import Path
+
+from alpmbd import io, records
+
+BOOK = Path("results/training/runs.jsonl")
+
+
+def _number(text: str):
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def main(folders: list[str]) -> None:
+    for folder in map(Path, folders):
+        if not (folder / "policy.json").is_file():
+            raise SystemExit(f"{folder} holds no finished run (no policy.json).")
+        with open(folder / "curve.csv", newline="") as f:
+            curve = [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        records.put_record(BOOK, folder.name, {"provenance": io.read_json(folder / "provenance.json"), "curve": curve})
+        target = Path("results/training") / folder.name
+        target.mkdir(parents=True, exist_ok=True)
+        for name in ("policy.json", "policy.npz"):
+            shutil.copyfile(folder / name, target / name)
+        print(f"{folder} -> {target} and {BOOK}#{folder.name}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
