@@ -57,14 +57,18 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert policy_io.policy_task(meta) == "vehicle" and policy.config.obs_dim in (5, 13)
     assert Path(SHIPPED_POLICY).name == "alp-tracks"
     runs = sorted(TRAINING_RUNS.glob("*/policy.json"))
-    assert len(runs) == 9
     curves = records.read_book(TRAINING_RUNS / "runs.jsonl")
     assert sorted(curves) == sorted(run.parent.name for run in runs)
+    tasks = []
     for run in runs:
-        policy, params, meta = policy_io.load_policy(run.parent, expect_task="vehicle")
+        task = "traffic" if run.parent.name.startswith("traffic-") else "vehicle"
+        policy, params, meta = policy_io.load_policy(run.parent, expect_task=task)
         config = ts.TrainConfig.from_dict(meta["train_config"])
-        assert config.task == "vehicle" and config.task_options == () and config.observation in ("paper", "preview")
+        assert config.task == task and config.observation in ("paper", "preview")
+        assert dict(config.task_options) == ({} if task == "vehicle" else {"count": 256})
         assert curves[run.parent.name]["curve"][-1]["iteration"] == meta["iteration"]
+        tasks.append(task)
+    assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 3)
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
