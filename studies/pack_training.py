@@ -1,5 +1,6 @@
 """Commit finished training runs compactly: ``policy.json``/``policy.npz`` under ``results/training/<run>/``,
-the run's curve and provenance as one record of ``results/training/runs.jsonl``.
+the run's curve (by column: ``{field: [value per iteration]}``) and provenance as one record of
+``results/training/runs.jsonl``.
 
 Run from the repository root: ``python studies/pack_training.py runs/RUN [runs/RUN ...]``. A run that is not
 finished (no ``policy.json``) is refused; the optimizer checkpoint is not kept.
@@ -29,7 +30,8 @@ def main(folders: list[str]) -> None:
         if not (folder / "policy.json").is_file():
             raise SystemExit(f"{folder} holds no finished run (no policy.json).")
         with open(folder / "curve.csv", newline="") as f:
-            curve = [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+            rows = list(csv.DictReader(f))
+        curve = {k: [_number(row[k]) for row in rows] for k in rows[0]}  # by column: each key once
         records.put_record(BOOK, folder.name, {"provenance": io.read_json(folder / "provenance.json"), "curve": curve})
         target = Path("results/training") / folder.name
         target.mkdir(parents=True, exist_ok=True)

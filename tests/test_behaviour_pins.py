@@ -66,7 +66,7 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         config = ts.TrainConfig.from_dict(meta["train_config"])
         assert config.task == task and config.observation in ("paper", "preview")
         assert dict(config.task_options) == ({} if task == "vehicle" else {"count": 256})
-        assert curves[run.parent.name]["curve"][-1]["iteration"] == meta["iteration"]
+        assert curves[run.parent.name]["curve"]["iteration"][-1] == meta["iteration"]
         tasks.append(task)
     assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 3)
 

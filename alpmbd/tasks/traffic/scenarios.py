@@ -140,6 +140,11 @@ class ScenarioData(NamedTuple):
     kind: Array
 
 
+def step_limit(scenario: Scenario, dt: float) -> int:
+    """The episode's step limit: ``ceil(duration / dt)`` (a duration a whole number of steps long is exact)."""
+    return int(np.ceil(scenario.duration / dt - 1e-6))
+
+
 def scenario_data(scenario: Scenario, max_vehicles: int, dt: float) -> ScenarioData:
     """``scenario`` as arrays with room for ``max_vehicles`` (>= its vehicles), for a control period ``dt`` (s)."""
     if len(scenario.vehicles) > max_vehicles:
@@ -168,7 +173,7 @@ def scenario_data(scenario: Scenario, max_vehicles: int, dt: float) -> ScenarioD
         lane_width=np.float32(scenario.lane_width),
         ego_y=np.float32(ego_y),
         start=np.asarray([scenario.ego_x, ego_y, 0.0, scenario.ego_v], np.float32),
-        max_steps=np.int32(int(np.ceil(scenario.duration / dt - 1e-6))),
+        max_steps=np.int32(step_limit(scenario, dt)),
         kind=np.int32(KINDS.index(scenario.kind)),
     )
 

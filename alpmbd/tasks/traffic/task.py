@@ -137,7 +137,7 @@ class TrafficTask:
     def max_steps(self) -> int:
         """The longest episode (steps) of :attr:`scenario` and :attr:`train_scenarios`; each ends at its own."""
         every = (self.scenario, *self.train_scenarios)
-        return max(int(self.data(s).max_steps) for s in every)
+        return max(scenarios_lib.step_limit(s, self.params.vehicle.dt) for s in every)
 
     def data(self, scenario: Scenario | None = None) -> ScenarioData:
         """``scenario`` (default :attr:`scenario`) as arrays padded to ``params.max_vehicles``."""
