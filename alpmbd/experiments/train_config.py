@@ -46,6 +46,9 @@ class TrainConfig:
       sigma_init: ALP's initial ``sigma_max`` (the centre of the policy's first distribution
         over it), strictly inside the space's range ``(0.05, 3.0)`` with ``squash``; the
         default 1.8 is the paper's fixed LP-MBD value. Ignored by ``avp``.
+      sigma_low, sigma_high: the range of ``sigma_max`` ALP may apply, ``0 < sigma_low < sigma_high``
+        (default ``(0.05, 3.0)``); a floor above 0.05 keeps a policy off the small values that
+        collide. Ignored by ``avp``.
       observation: what the scheduler sees, ``paper`` (the paper's 5 inputs) or ``preview``
         (:meth:`alpmbd.tasks.vehicle.VehicleTask.observation`).
       w_T: compute-penalty weight of ``r - w_T T / T_max``, >= 0.
@@ -72,6 +75,8 @@ class TrainConfig:
     observation: str = "paper"
     sigma_param: str = "squash"
     sigma_init: float = 1.8
+    sigma_low: float = 0.05
+    sigma_high: float = 3.0
     w_T: float = 0.02
     T_min: int = 2
     T_max: int = 30
@@ -124,7 +129,16 @@ class TrainConfig:
 
     def space(self) -> Space:
         """The action space this run learns over."""
-        extra = {"sigma_param": self.sigma_param, "sigma_init": self.sigma_init} if self.scheduler == "alp" else {}
+        extra = (
+            {
+                "sigma_param": self.sigma_param,
+                "sigma_init": self.sigma_init,
+                "sigma_low": self.sigma_low,
+                "sigma_high": self.sigma_high,
+            }
+            if self.scheduler == "alp"
+            else {}
+        )
         return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max, **extra)
 
     def start_distribution(self) -> vehicle.StartDistribution:

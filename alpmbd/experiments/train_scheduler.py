@@ -244,6 +244,7 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         ("--train-tracks", "train_tracks", config.train_tracks),
         ("--w-T", "w_T", config.w_T),
         ("--sigma-init", "sigma_init", config.sigma_init),
+        ("--sigma-range", "sigma_range", (config.sigma_low, config.sigma_high)),
         ("--temperature", "temperature", config.temperature),
         ("--envs", "envs", config.ppo.num_envs),
         ("--rollout", "rollout", config.ppo.num_steps),
@@ -263,6 +264,16 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         raise validation.InputError(
             f"--out {args.out} conflicts with --resume {args.resume}: a resumed run continues in its own folder."
         )
+
+
+def _sigma_range(text: str) -> tuple[float, float]:
+    """``--sigma-range LOW,HIGH`` as two floats (their order and sign are checked by the config)."""
+    parts = text.split(",")
+    try:
+        low, high = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--sigma-range must be two numbers LOW,HIGH, got {text!r}.") from None
+    return low, high
 
 
 def _cmd(args: argparse.Namespace) -> int:
@@ -291,6 +302,8 @@ def _cmd(args: argparse.Namespace) -> int:
             train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
             w_T=base.w_T if args.w_T is None else args.w_T,
             sigma_init=base.sigma_init if args.sigma_init is None else args.sigma_init,
+            sigma_low=base.sigma_low if args.sigma_range is None else args.sigma_range[0],
+            sigma_high=base.sigma_high if args.sigma_range is None else args.sigma_range[1],
             temperature=base.temperature if args.temperature is None else args.temperature,
             ppo=dataclasses.replace(base.ppo, **ppo_fields),
         )
@@ -330,6 +343,14 @@ def add_subcommand(subparsers) -> None:
         type=float,
         default=None,
         help="ALP's initial sigma_max, inside (0.05, 3.0) [1.8, the paper's fixed LP-MBD value]",
+    )
+    p.add_argument(
+        "--sigma-range",
+        dest="sigma_range",
+        type=_sigma_range,
+        default=None,
+        metavar="LOW,HIGH",
+        help="the sigma_max ALP may apply, 0 < LOW < HIGH [0.05,3.0]; a floor keeps it off colliding values",
     )
     p.add_argument(
         "--temperature",
