@@ -161,12 +161,19 @@ def test_lp_mbd_overtakes_a_slow_car_without_a_collision():
     assert final[0] > 4.0 + 1.2 * 12.0 + 1.0 and abs(final[1]) < 0.3  # ahead of the slow car, back in its lane
 
 
-def test_the_registry_builds_it_and_refuses_the_sealed_sets():
+def test_the_registry_builds_it_marks_the_sealed_sets_and_train_refuses_them():
+    from alpmbd.evaluation import task_evaluation
+    from alpmbd.experiments.train_config import TrainConfig
+
     task = registry.make_task("traffic", {"count": "4", "scenarios": "val"})
     assert isinstance(task, TrafficTask) and [s.name for s in task.train_scenarios] == [f"val-{i}" for i in range(4)]
-    with pytest.raises(InputError, match="scenarios=test is a sealed set"):
-        registry.make_task("traffic", {"scenarios": "test"})
-    with pytest.raises(InputError, match="scenarios must be train, val or comma-separated .json"):
+    assert task.sealed_set is None and task_evaluation.sealed_notice(task) is None
+    sealed = registry.make_task("traffic", {"count": "2", "scenarios": "ood"})
+    assert sealed.sealed_set == "ood" and [s.name for s in sealed.train_scenarios] == ["ood-0", "ood-1"]
+    assert "opens the sealed set ood" in task_evaluation.sealed_notice(sealed)
+    with pytest.raises(InputError, match="test is a sealed set: train on train"):
+        TrainConfig(task="traffic", task_options=(("scenarios", "test"),))
+    with pytest.raises(InputError, match="scenarios must be train, val, test, ood or comma-separated .json"):
         registry.make_task("traffic", {"scenarios": "everything"})
 
 
@@ -230,7 +237,7 @@ def test_an_episode_is_recorded_and_drawn_as_a_gif(tmp_path):
         assert gif.format == "GIF" and gif.n_frames == 2
 
 
-def test_an_evaluation_records_each_episodes_scenario_kind():
+def test_an_evaluation_drives_each_scenario_in_order_and_records_its_kind():
     from alpmbd.evaluation import task_evaluation
     from alpmbd.evaluation.episode_schedulers import fixed_scheduler
 
@@ -239,6 +246,17 @@ def test_an_evaluation_records_each_episodes_scenario_kind():
         task.scenario, task.params, tuple(dataclasses.replace(s, duration=0.5) for s in task.train_scenarios)
     )
     result = task_evaluation.evaluate_task(short, fixed_scheduler("lp", 3, {}, 8), 6, 0, 5, 6, progress=False)
-    starts, _ = task_evaluation.episode_keys(0, 6)
-    drawn = [int(short.random_start(k).scenario.kind) for k in starts]
-    assert [r["tags"]["kind"] for r in result["episodes"]] == drawn and set(drawn) <= {0, 1, 2, 3}
+    episodes = result["episodes"]
+    # 6 episodes over 4 scenarios: each once, then the first two again as the next repeat (seed 1)
+    assert [(r["track_index"], r["seed"]) for r in episodes] == [(0, 0), (1, 0), (2, 0), (3, 0), (0, 1), (1, 1)]
+    assert [r["tags"]["kind"] for r in episodes] == [0, 1, 2, 3, 0, 1]  # the val set's kinds, KINDS[i % 4]
+    # episode 5 is scenario 1 driven with episode 5's keys: the same as driving that scenario alone
+    _, keys = task_evaluation.episode_keys(0, 6)
+    method = fixed_scheduler("lp", 3, {}, 8).method
+    alone = mpc.run_scheduled_episode(
+        short, mpc.MPCConfig(horizon=5, sampler=method.config), keys[5], short.indexed_start(jnp.int32(1)),
+        short.max_steps, lambda s, k: (3, method.schedule),
+    )  # fmt: skip
+    assert float(jnp.sum(jnp.where(alone.valid, alone.metrics.reward, 0.0))) == pytest.approx(
+        episodes[5]["reward"], rel=1e-5
+    )

@@ -3,7 +3,11 @@
 The vehicle's evaluation runs on track sets (:mod:`alpmbd.experiments.evaluate`); a task of
 :mod:`alpmbd.tasks.registry` without tracks is evaluated on ``episodes`` starts drawn by its own
 ``random_start``, episode ``i`` from ``fold_in(key(seed), EVAL_STREAM, i)``, a stream apart from
-the keys PPO draws its training starts from (``key(ppo.seed)`` split). Every episode runs
+the keys PPO draws its training starts from (``key(ppo.seed)`` split). A task with a fixed set of
+starts (``num_starts`` and ``indexed_start``, e.g. traffic's scenarios) drives start ``i % num_starts``
+in episode ``i`` instead: every scenario once when ``episodes = num_starts``; its records hold
+``track_index`` = the start and ``seed`` = ``seed + i // num_starts`` (the repeat), so that two
+schedulers pair by scenario. Every episode runs
 ``task.max_steps`` control steps at most, all of them under one ``jit(vmap)`` per batch, with the
 key discipline of :func:`alpmbd.mpc.run_scheduled_episode` (so a policy's episode is the one its
 :class:`~alpmbd.adaptive.AdaptiveController` drives, most likely actions).
@@ -93,6 +97,24 @@ def build_task(name: str, options: dict, policy: TaskPolicy | None):
     return task
 
 
+def indexed_starts(task) -> int | None:
+    """How many fixed starts ``task`` evaluates in order (its ``num_starts``), or None for random starts."""
+    if not hasattr(task, "indexed_start"):
+        return None
+    count = getattr(task, "num_starts", None)
+    if not isinstance(count, int) or count < 1:
+        raise validation.InputError(f"a task with indexed_start needs a whole num_starts >= 1, got {count!r}.")
+    return count
+
+
+def sealed_notice(task) -> str | None:
+    """The sentence a result on a task's sealed set carries (its ``sealed_set``), or None."""
+    name = getattr(task, "sealed_set", None)
+    if not name:
+        return None
+    return f"this result opens the sealed set {name}: report it for the final candidate only, and make no choice on it."
+
+
 def episode_keys(seed: int, episodes: int) -> tuple[jax.Array, jax.Array]:
     """``(start keys, episode keys)`` ``(episodes,)`` each: episode ``i``'s start and its MPC keys."""
     base = jax.random.fold_in(jax.random.key(seed), EVAL_STREAM)
@@ -103,7 +125,11 @@ def episode_keys(seed: int, episodes: int) -> tuple[jax.Array, jax.Array]:
 
 @functools.lru_cache(maxsize=8)
 def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy | None):
-    """``jit(vmap)``: ``(start keys (B,), keys (B,), extra) -> per-episode outputs``; cached per setting."""
+    """``jit(vmap)``: ``(starts (B,), keys (B,), extra) -> per-episode outputs``; cached per setting.
+
+    A start is a key for :meth:`random_start`, or an int32 index for a task with ``indexed_start``.
+    """
+    start = task.indexed_start if indexed_starts(task) is not None else task.random_start
 
     def tags(state0) -> dict:
         return dict(task.episode_tags(state0)) if hasattr(task, "episode_tags") else {}
@@ -125,7 +151,7 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
 
         def one(k_start, key, T, schedule):
             choose = lambda state, k: (T, schedule)  # noqa: E731
-            state0 = task.random_start(k_start)
+            state0 = start(k_start)
             return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), state0)
 
         return jax.jit(jax.vmap(one, in_axes=(0, 0, None, None)))
@@ -135,7 +161,7 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
             T, schedule, _, _ = choose_schedule(policy, params, task.observation(state), k, True)
             return T, schedule
 
-        state0 = task.random_start(k_start)
+        state0 = start(k_start)
         return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), state0)
 
     return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
@@ -152,8 +178,10 @@ def evaluate_task(
 ) -> dict:
     """Run ``episodes`` episodes of ``scheduler`` (a fixed scheduler or a :class:`TaskPolicy`) on ``task``.
 
-    Returns ``{"episodes": [record], "num_steps", "batch", "wall_s", "backend"}``; a record holds
-    ``track_index`` and ``episode`` (its index), ``seed``, ``reward`` (summed; None when not finite),
+    Returns ``{"episodes": [record], "sealed", "num_steps", "batch", "wall_s", "backend"}``; a record
+    holds ``track_index`` (the episode's index, or its start's for a task with ``indexed_start``) and
+    ``episode`` (its index), ``seed`` (plus the repeat ``i // num_starts`` for such a task),
+    ``reward`` (summed; None when not finite),
     ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` and
     ``mean_sigma_max`` over its steps, and, for a task with ``episode_tags(state)`` (e.g. the traffic
     scenario's kind), ``tags``: those scalars of the start state.
@@ -174,7 +202,9 @@ def evaluate_task(
         if is_policy
         else (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
     )
-    starts, keys = episode_keys(seed, episodes)
+    start_keys, keys = episode_keys(seed, episodes)
+    count = indexed_starts(task)
+    starts = start_keys if count is None else jnp.arange(episodes, dtype=jnp.int32) % count
     size = min(batch, episodes)
     pad = -episodes % size
     starts = jnp.concatenate([starts, jnp.repeat(starts[-1:], pad, axis=0)])
@@ -191,9 +221,9 @@ def evaluate_task(
         valid = out["valid"][i]
         records.append(
             {
-                "track_index": i,
+                "track_index": i if count is None else i % count,
                 "episode": i,
-                "seed": seed,
+                "seed": seed if count is None else seed + i // count,
                 "reward": statistics.json_float(out["reward"][i]),
                 "steps": int(out["steps"][i]),
                 "collision_steps": None if out["collision_steps"][i] < 0 else int(out["collision_steps"][i]),
@@ -204,6 +234,7 @@ def evaluate_task(
         )
     return {
         "episodes": records,
+        "sealed": sealed_notice(task),
         "num_steps": num_steps,
         "batch": size,
         "wall_s": {"total": time.perf_counter() - started},
@@ -237,10 +268,10 @@ def summarize(records: list[dict]) -> dict:
 
 def summary_payload(task_name: str, scheduler, result: dict) -> dict:
     """``summary.json``'s payload of :func:`evaluate_task`'s ``result`` for ``scheduler`` on task ``task_name``:
-    ``sealed`` (None), ``method``, ``scheduler``, ``task``, ``summary`` (:func:`summarize`), ``wall_s``,
-    ``num_steps``, ``batch`` and ``backend``."""
+    ``sealed`` (:func:`sealed_notice` of the task), ``method``, ``scheduler``, ``task``, ``summary``
+    (:func:`summarize`), ``wall_s``, ``num_steps``, ``batch`` and ``backend``."""
     return {
-        "sealed": None,
+        "sealed": result.get("sealed"),
         "method": scheduler.label,
         "scheduler": scheduler.describe(),
         "task": task_name,

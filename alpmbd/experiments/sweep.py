@@ -241,12 +241,13 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     out = Path(out)
     if config.task == registry.VEHICLE:
         track_list, groups = evaluate.resolve_tracks(config.tracks)
+        sealed = track_sets.sealed_notice(groups)
 
         def evaluate_point(name, scheduler, revision):
             return sweep_points.evaluate_point(config, name, scheduler, track_list, groups, revision)
     else:
         task = task_evaluation.build_task(config.task, dict(config.task_options), None)
-        groups = []
+        sealed = task_evaluation.sealed_notice(task)
 
         def evaluate_point(name, scheduler, revision):
             return sweep_points.evaluate_task_point(config, task, name, scheduler, revision)
@@ -291,7 +292,7 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
         "pareto": {"T": pareto_front(rows, "mean_T"), "ms": pareto_front(rows, "mean_ms_per_step")},
         "resumed_points": skipped,
         "target": target,
-        "sealed": track_sets.sealed_notice(groups),
+        "sealed": sealed,
     }
     io.write_json(out / "sweep.json", payload)
     io.write_text(out / "pareto.md", to_markdown(payload) + "\n" + sweep_target.to_markdown(target))

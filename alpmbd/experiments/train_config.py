@@ -112,6 +112,11 @@ class TrainConfig:
                         f"(its options: {', '.join(registry.option_names(self.task)) or 'none'})."
                     )
             typed = registry.task_options(self.task, dict(self.task_options))  # text values by the option's type
+            if getattr(typed, "sealed_set", None):
+                raise validation.InputError(
+                    f"{typed.sealed_set} is a sealed set: train on train (and choose on val), "
+                    f"never on {typed.sealed_set}."
+                )
             object.__setattr__(self, "task_options", tuple((k, getattr(typed, k)) for k, _ in self.task_options))
         validation.check_choice("scheduler", self.scheduler, space_kinds())
         if self.track != RANDOM_TRACKS:

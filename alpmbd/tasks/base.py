@@ -100,6 +100,11 @@ class SchedulableTask(MPCTask, Protocol):
         (pure and traceable: it runs under ``vmap`` inside the compiled training step).
       critic_features(state): training-only inputs of the critic ``(k,)`` float32
         (progress, elapsed time...); ``k`` may be 0.
+
+    Optional, for a task whose evaluation drives a fixed set of starts (traffic's scenarios):
+    ``num_starts`` (an int) and ``indexed_start(index)`` (the start of entry ``index``, int32,
+    traceable); ``alpmbd evaluate --task`` then drives entry ``i % num_starts`` in episode ``i``
+    instead of ``random_start``. ``sealed_set`` (a set's name or None) marks a sealed set.
     """
 
     observation_scale: tuple[float, ...]

@@ -3,7 +3,8 @@
 ``alpmbd train --task traffic [--task-option scenarios=train] [--task-option count=256]`` trains on
 a bank of ``count`` generated ``train`` scenarios (each episode draws one); ``scenarios`` may also
 name ``val`` (where choices are made) or comma-separated scenario JSON files. The sealed
-``test`` and ``ood`` sets are refused here: they are evaluated once, by their own protocol.
+``test`` and ``ood`` sets are refused by ``train``; ``evaluate`` and ``sweep`` drive them (each
+scenario once, in order) and their results say that they opened a sealed set.
 """
 
 from __future__ import annotations
@@ -17,16 +18,15 @@ from alpmbd.tasks.traffic.task import TrafficParams, TrafficTask
 
 
 def resolve_scenarios(spec: str, count: int) -> tuple[Scenario, ...]:
-    """The scenarios of ``spec``: a seed set's first ``count`` (``train``, ``val``), or ``a.json,b.json``."""
-    if spec in SEALED:
-        raise validation.InputError(f"scenarios={spec} is a sealed set; train and choose on train or val only.")
+    """The scenarios of ``spec``: a seed set's first ``count`` (``train``, ``val``, ``test``, ``ood``),
+    or ``a.json,b.json``."""
     if spec in SET_SEEDS:
         return scenario_set(spec, count)
     files = [p for p in spec.split(",") if p]
     bad = [p for p in files if not p.endswith(".json")]
     if not files or bad:
         raise validation.InputError(
-            f"scenarios must be train, val or comma-separated .json scenario files, got {spec!r}."
+            f"scenarios must be train, val, test, ood or comma-separated .json scenario files, got {spec!r}."
         )
     return tuple(load_scenario(p) for p in files)
 
@@ -36,7 +36,8 @@ class TrafficOptions:
     """The traffic task's options (``--task-option KEY=VALUE``).
 
     Attributes:
-      scenarios: ``train`` (default), ``val`` or comma-separated scenario files.
+      scenarios: ``train`` (default), ``val``, the sealed ``test`` or ``ood`` (evaluation only), or
+        comma-separated scenario files.
       count: scenarios drawn from a seed set, >= 1.
       max_vehicles: other vehicles a state has room for, >= the most any scenario has.
     """
@@ -45,9 +46,16 @@ class TrafficOptions:
     count: int = 256
     max_vehicles: int = TrafficParams().max_vehicles
 
+    @property
+    def sealed_set(self) -> str | None:
+        """The sealed set these options name (``test``, ``ood``), or None: ``train`` refuses one."""
+        return self.scenarios if self.scenarios in SEALED else None
+
 
 def traffic_training_task(*, scenarios: str, count: int, max_vehicles: int) -> TrafficTask:
-    """The traffic task on the scenarios of :class:`TrafficOptions` (each training episode draws one)."""
+    """The traffic task on the scenarios of :class:`TrafficOptions` (a training episode draws one; an
+    evaluation drives each in order)."""
     validation.check_int_at_least("count", count, 1)
     bank = resolve_scenarios(scenarios, count)
-    return TrafficTask(bank[0], TrafficParams(max_vehicles=max_vehicles), train_scenarios=bank)
+    sealed = scenarios if scenarios in SEALED else None
+    return TrafficTask(bank[0], TrafficParams(max_vehicles=max_vehicles), train_scenarios=bank, sealed_set=sealed)

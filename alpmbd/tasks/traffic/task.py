@@ -123,12 +123,16 @@ class TrafficTask:
     Attributes:
       scenario: the default scenario (of :meth:`reset`, and of :meth:`random_start` without a bank).
       params: the task constants.
-      train_scenarios: scenarios :meth:`random_start` draws from, uniformly (empty: :attr:`scenario`).
+      train_scenarios: scenarios :meth:`random_start` draws from, uniformly (empty: :attr:`scenario`);
+        an evaluation drives them in order (:meth:`indexed_start`).
+      sealed_set: the sealed set (``test``, ``ood``) the scenarios come from, or None; a result on
+        one says so, and ``train`` refuses one.
     """
 
     scenario: Scenario
     params: TrafficParams = TrafficParams()
     train_scenarios: tuple[Scenario, ...] = ()
+    sealed_set: str | None = None
 
     control_dim = 2
     observation_scale = observation_lib.OBSERVATION_SCALE
@@ -204,6 +208,18 @@ class TrafficTask:
             return self.reset()
         bank = _stacked(self.train_scenarios, self.params.max_vehicles, self.params.vehicle.dt)
         index = jax.random.randint(key, (), 0, len(self.train_scenarios))
+        return self.reset(jax.tree_util.tree_map(lambda a: jnp.asarray(a)[index], bank))
+
+    @property
+    def num_starts(self) -> int:
+        """How many distinct starts :meth:`indexed_start` has: one per scenario of the bank."""
+        return max(len(self.train_scenarios), 1)
+
+    def indexed_start(self, index: Array) -> TrafficState:
+        """The start of scenario ``index`` (int32, in ``[0, num_starts)``) of the bank: an evaluation's episode."""
+        if not self.train_scenarios:
+            return self.reset()
+        bank = _stacked(self.train_scenarios, self.params.max_vehicles, self.params.vehicle.dt)
         return self.reset(jax.tree_util.tree_map(lambda a: jnp.asarray(a)[index], bank))
 
     def episode_tags(self, state: TrafficState) -> dict[str, Array]:
