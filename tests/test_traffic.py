@@ -260,3 +260,30 @@ def test_an_evaluation_drives_each_scenario_in_order_and_records_its_kind():
     assert float(jnp.sum(jnp.where(alone.valid, alone.metrics.reward, 0.0))) == pytest.approx(
         episodes[5]["reward"], rel=1e-5
     )
+
+
+def test_the_oracle_and_best_of_k_evaluate_on_traffic_with_the_oracles_own_sigmas():
+    from alpmbd.evaluation import lookahead_oracle, oracle, task_evaluation
+    from alpmbd.experiments.evaluate_config import EvaluateConfig
+
+    task = registry.make_task("traffic", {"scenarios": "val", "count": "2"})
+    short = TrafficTask(
+        task.scenario, task.params, tuple(dataclasses.replace(s, duration=0.5) for s in task.train_scenarios)
+    )
+    config = EvaluateConfig(
+        oracle=True, oracle_outcome="lookahead", oracle_probes=1, oracle_segment=2, oracle_window=3,
+        oracle_sigmas=(0.1, 0.3), num_samples=8, task="traffic",
+    )  # fmt: skip
+    scheduler = config.scheduler()
+    assert isinstance(scheduler, lookahead_oracle.LookaheadOracleScheduler) and scheduler.grid.sigmas == (0.1, 0.3)
+    assert scheduler.describe()["sigmas"] == [0.1, 0.3]
+    result = task_evaluation.evaluate_task(short, scheduler, 2, 0, 4, 2, progress=False)
+    assert [r["steps"] for r in result["episodes"]] == [5, 5]
+    for r in result["episodes"]:  # choices at steps 0, 2, 4, each 0.1 or 0.3: the 5 steps sum to 0.5 + 0.2 k
+        k = (5 * r["mean_sigma_max"] - 0.5) / 0.2
+        assert abs(k - round(k)) < 1e-4 and 0 <= round(k) <= 5, r
+    best = oracle.best_of_scheduler("lp", 3, 2, {"sigma_max": 0.3}, 8, traffic.TEMPERATURE)
+    out = task_evaluation.evaluate_task(short, best, 2, 0, 4, 2, progress=False)
+    assert [r["mean_T"] for r in out["episodes"]] == [3.0, 3.0]
+    with pytest.raises(InputError, match="oracle sigma_max"):
+        EvaluateConfig(oracle=True, oracle_sigmas=(0.1, -1.0), task="traffic")

@@ -124,10 +124,12 @@ def episode_keys(seed: int, episodes: int) -> tuple[jax.Array, jax.Array]:
 
 
 @functools.lru_cache(maxsize=8)
-def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy | None):
+def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy | None, driver=None):
     """``jit(vmap)``: ``(starts (B,), keys (B,), extra) -> per-episode outputs``; cached per setting.
 
     A start is a key for :meth:`random_start`, or an int32 index for a task with ``indexed_start``.
+    ``driver`` is a scheduler that plans by itself (``plan_fn``: the plan oracle, best-of-K) or drives
+    whole episodes (``episode_fn``: the look-ahead oracle); then ``extra`` is empty.
     """
     start = task.indexed_start if indexed_starts(task) is not None else task.random_start
 
@@ -147,6 +149,22 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
             "valid": valid,
         }
 
+    if driver is not None and hasattr(driver, "plan_fn"):
+        plan_fn = driver.plan_fn(task, config)
+
+        def one_planned(k_start, key):
+            state0 = start(k_start)
+            return reduce(mpc.run_planned_episode(task, config, key, state0, num_steps, plan_fn), state0)
+
+        return jax.jit(jax.vmap(one_planned))
+    if driver is not None:
+        episode = driver.episode_fn(task, config, num_steps)
+
+        def one_episode(k_start, key):
+            state0 = start(k_start)
+            return reduce(episode(state0, key), state0)
+
+        return jax.jit(jax.vmap(one_episode))
     if policy is None:
 
         def one(k_start, key, T, schedule):
@@ -176,7 +194,8 @@ def evaluate_task(
     batch: int,
     progress: bool = True,
 ) -> dict:
-    """Run ``episodes`` episodes of ``scheduler`` (a fixed scheduler or a :class:`TaskPolicy`) on ``task``.
+    """Run ``episodes`` episodes of ``scheduler`` on ``task``: a fixed scheduler, a :class:`TaskPolicy`, an
+    oracle (:mod:`~alpmbd.evaluation.oracle`, :mod:`~alpmbd.evaluation.lookahead_oracle`) or best-of-K.
 
     Returns ``{"episodes": [record], "sealed", "num_steps", "batch", "wall_s", "backend"}``; a record
     holds ``track_index`` (the episode's index, or its start's for a task with ``indexed_start``) and
@@ -193,15 +212,17 @@ def evaluate_task(
     validation.check_int_at_least("batch", batch, 1)
     started = time.perf_counter()
     is_policy = isinstance(scheduler, TaskPolicy)
-    sampler_config = scheduler.sampler if is_policy else scheduler.method.config
+    drives = hasattr(scheduler, "plan_fn") or hasattr(scheduler, "episode_fn")
+    sampler_config = scheduler.sampler if is_policy or drives else scheduler.method.config
     config = mpc.MPCConfig(horizon=horizon, sampler=sampler_config)
     num_steps = int(task.max_steps)
-    runner = _runner(task, config, num_steps, scheduler.policy if is_policy else None)
-    extra = (
-        (scheduler.params,)
-        if is_policy
-        else (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
-    )
+    runner = _runner(task, config, num_steps, scheduler.policy if is_policy else None, scheduler if drives else None)
+    if is_policy:
+        extra: tuple = (scheduler.params,)
+    elif drives:
+        extra = ()
+    else:
+        extra = (sampler.as_i32(scheduler.T), sampler.as_f32_tree(scheduler.method.schedule))
     start_keys, keys = episode_keys(seed, episodes)
     count = indexed_starts(task)
     starts = start_keys if count is None else jnp.arange(episodes, dtype=jnp.int32) % count

@@ -33,7 +33,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from alpmbd import io, methods
+from alpmbd import io, methods, validation
 from alpmbd.evaluation import risk, task_evaluation
 from alpmbd.evaluation.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
     DEFAULT_BATCH,
@@ -128,6 +128,16 @@ def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> d
     return payload
 
 
+def _sigmas(text: str | None) -> tuple[float, ...] | None:
+    """``--oracle-sigmas 0.1,0.3`` as floats (their range is checked by the oracle's grid)."""
+    if text is None:
+        return None
+    try:
+        return tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise validation.InputError(f"--oracle-sigmas must be comma-separated numbers, got {text!r}.") from None
+
+
 def _cmd(args: argparse.Namespace) -> int:
     fields, params = method_args.split_params(method_args.given_params(args), PARAM_FIELDS)
     config = EvaluateConfig(
@@ -155,6 +165,7 @@ def _cmd(args: argparse.Namespace) -> int:
         oracle_outcome=args.oracle_outcome,
         oracle_segment=args.oracle_segment,
         oracle_window=args.oracle_window,
+        oracle_sigmas=_sigmas(args.oracle_sigmas),
         against=tuple(p for p in (args.against or "").split(",") if p),
         task=args.task or registry.VEHICLE,
         task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
@@ -274,6 +285,12 @@ def add_subcommand(subparsers) -> None:
     )
     p.add_argument(
         "--oracle-window", type=int, default=40, help="lookahead: closed-loop steps a probe runs, >= segment [40]"
+    )
+    p.add_argument(
+        "--oracle-sigmas",
+        default=None,
+        metavar="S,...",
+        help="the LP sigma_max values the oracle chooses among, each > 0 [0.3,0.8, chosen on the vehicle's val]",
     )
     p.add_argument(
         "--against",

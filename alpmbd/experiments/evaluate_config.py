@@ -73,12 +73,14 @@ class EvaluateConfig:
         closed-loop steps, a choice per ``oracle_segment`` steps,
         :mod:`alpmbd.evaluation.lookahead_oracle`).
       oracle_segment, oracle_window: the look-ahead oracle's segment and window (steps).
+      oracle_sigmas: the LP ``sigma_max`` values the oracle chooses among (each > 0); None: the
+        grid's default, :data:`~alpmbd.evaluation.oracle.ORACLE_SIGMAS` (chosen on the vehicle's val).
       against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
         gets the risk of this controller against it (:func:`alpmbd.evaluation.risk.compare`).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`); ``vehicle`` (default) runs on
         ``tracks``; another task on ``episodes`` starts of its own ``random_start``
         (:mod:`alpmbd.evaluation.task_evaluation`), where ``tracks``, ``seeds``, ``observation``,
-        the guard, the oracle, best-of-K and ``against`` do not apply.
+        the guard and ``against`` do not apply.
       task_options: ``(KEY, value)`` options of a non-vehicle task (over a policy's recorded ones).
       imports: modules or ``.py`` files imported first (where outside tasks register themselves).
       episodes: a non-vehicle task's episodes, >= 1.
@@ -111,6 +113,7 @@ class EvaluateConfig:
     oracle_outcome: str = "plan"
     oracle_segment: int = 20
     oracle_window: int = 40
+    oracle_sigmas: tuple[float, ...] | None = None
     against: tuple[str, ...] = ()
     task: str = "vehicle"
     task_options: tuple[tuple[str, Any], ...] = ()
@@ -121,6 +124,8 @@ class EvaluateConfig:
         object.__setattr__(self, "against", tuple(str(p) for p in self.against))
         object.__setattr__(self, "task_options", tuple((str(k), v) for k, v in dict(self.task_options).items()))
         object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
+        if self.oracle_sigmas is not None:
+            object.__setattr__(self, "oracle_sigmas", tuple(self.oracle_sigmas))
         object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_FIELDS))
         for target in self.imports:
             registry.import_plugin(target)
@@ -129,8 +134,6 @@ class EvaluateConfig:
         if self.task != registry.VEHICLE:
             vehicle_only = {
                 "--guard": self.guard,
-                "--oracle": self.oracle,
-                "--best-of": self.best_of is not None,
                 "--against": bool(self.against),
                 "--observation": self.observation is not None,
                 "--seeds": self.seeds != 1,
@@ -193,14 +196,16 @@ class EvaluateConfig:
 
     def oracle_grid(self) -> oracle_lib.OracleGrid | lookahead_lib.LookaheadGrid:
         """The oracle's grid (default choices) at this config's outcome, tolerance, probes (and segment, window)."""
+        sigmas = {} if self.oracle_sigmas is None else {"sigmas": tuple(float(x) for x in self.oracle_sigmas)}
         if self.oracle_outcome == "lookahead":
             return lookahead_lib.LookaheadGrid(
                 probes=self.oracle_probes,
                 segment=self.oracle_segment,
                 window=self.oracle_window,
                 tolerance=self.oracle_tolerance,
+                **sigmas,
             )
-        return oracle_lib.OracleGrid(probes=self.oracle_probes, tolerance=self.oracle_tolerance)
+        return oracle_lib.OracleGrid(probes=self.oracle_probes, tolerance=self.oracle_tolerance, **sigmas)
 
     def policy_guard(self) -> mpc.Guard | None:
         """The policy's guard this config names, or None."""
