@@ -48,7 +48,10 @@ class PPOConfig:
       clip_eps: PPO ratio clip, > 0.
       ent_coef: entropy bonus weight, >= 0.
       vf_coef: value loss weight, >= 0.
-      max_grad_norm: global gradient-norm clip, > 0.
+      max_grad_norm: global gradient-norm clip, > 0 (over the actor's and the critic's gradients together).
+      reward_scale: rewards are multiplied by this before GAE, > 0. The advantages are normalized, so
+        the actor's objective does not change; the critic's targets and gradients shrink with it, so
+        that rare large penalties (a collision's ``w_col``) do not fill the shared gradient clip.
       seed: seed of parameters, environments and actions.
     """
 
@@ -64,6 +67,7 @@ class PPOConfig:
     ent_coef: float = 0.003
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
+    reward_scale: float = 1.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -79,6 +83,7 @@ class PPOConfig:
             raise validation.InputError(f"gae_lambda must lie in [0, 1], got {self.gae_lambda}.")
         validation.check_positive("clip_eps", self.clip_eps)
         validation.check_positive("max_grad_norm", self.max_grad_norm)
+        validation.check_positive("reward_scale", self.reward_scale)
         if not (self.ent_coef >= 0 and self.vf_coef >= 0):
             raise validation.InputError(f"ent_coef and vf_coef must be >= 0, got {self.ent_coef}, {self.vf_coef}.")
 
@@ -235,7 +240,8 @@ def make_iteration(env: SchedulerEnv, policy: SchedulerPolicy, config: PPOConfig
         last_value = policy.value(
             state.params, jax.vmap(env.observe)(env_state), jax.vmap(env.critic_features)(env_state)
         )
-        adv, target = gae(tr.reward, value, tr.done, last_value, config.gamma, config.gae_lambda)
+        reward = tr.reward if config.reward_scale == 1.0 else tr.reward * config.reward_scale
+        adv, target = gae(reward, value, tr.done, last_value, config.gamma, config.gae_lambda)
         flat = jax.tree_util.tree_map(
             lambda x: x.reshape((config.steps_per_iteration,) + x.shape[2:]),
             _Batch(obs, critic_in, action, logp, value, adv, target),

@@ -252,6 +252,7 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         ("--lr", "lr", config.ppo.learning_rate),
         ("--ent-coef", "ent_coef", config.ppo.ent_coef),
         ("--gamma", "gamma", config.ppo.gamma),
+        ("--reward-scale", "reward_scale", config.ppo.reward_scale),
     )
     for flag, attr, run_value in table:
         value = getattr(args, attr)
@@ -288,6 +289,7 @@ def _cmd(args: argparse.Namespace) -> int:
             ("learning_rate", args.lr),
             ("ent_coef", args.ent_coef),
             ("gamma", args.gamma),
+            ("reward_scale", args.reward_scale),
         )
         ppo_fields = {k: v for k, v in given if v is not None}
         base = TrainConfig()
@@ -364,6 +366,13 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate > 0 [3e-3]")
     p.add_argument("--ent-coef", dest="ent_coef", type=float, default=None, help="entropy bonus weight >= 0 [0.003]")
     p.add_argument("--gamma", type=float, default=None, help="discount in (0, 1] [0.9]")
+    p.add_argument(
+        "--reward-scale",
+        dest="reward_scale",
+        type=float,
+        default=None,
+        help="rewards times this before GAE, > 0: the critic's scale (the actor's advantages are normalized) [1.0]",
+    )
     p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default=None, metavar="DIR", help="run folder [runs/train-<scheduler>-<time>]")
