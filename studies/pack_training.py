@@ -2,8 +2,10 @@
 the run's curve (by column: ``{field: [value per iteration]}``) and provenance as one record of
 ``results/training/runs.jsonl``.
 
-Run from the repository root: ``python studies/pack_training.py runs/RUN [runs/RUN ...]``. A run that is not
-finished (no ``policy.json``) is refused; the optimizer checkpoint is not kept.
+Run from the repository root: ``python studies/pack_training.py [--book BOOK] runs/RUN [runs/RUN ...]``
+(default book ``results/training/runs.jsonl``; the traffic study's runs go to ``results/training/traffic.jsonl``,
+which keeps each book under the 2 MiB a tracked file may hold). A run that is not finished (no
+``policy.json``) is refused; the optimizer checkpoint is not kept.
 """
 
 import csv
@@ -25,19 +27,22 @@ def _number(text: str):
     return text
 
 
-def main(folders: list[str]) -> None:
-    for folder in map(Path, folders):
+def main(argv: list[str]) -> None:
+    book = BOOK
+    if argv[:1] == ["--book"]:
+        book, argv = Path(argv[1]), argv[2:]
+    for folder in map(Path, argv):
         if not (folder / "policy.json").is_file():
             raise SystemExit(f"{folder} holds no finished run (no policy.json).")
         with open(folder / "curve.csv", newline="") as f:
             rows = list(csv.DictReader(f))
         curve = {k: [_number(row[k]) for row in rows] for k in rows[0]}  # by column: each key once
-        records.put_record(BOOK, folder.name, {"provenance": io.read_json(folder / "provenance.json"), "curve": curve})
+        records.put_record(book, folder.name, {"provenance": io.read_json(folder / "provenance.json"), "curve": curve})
         target = Path("results/training") / folder.name
         target.mkdir(parents=True, exist_ok=True)
         for name in ("policy.json", "policy.npz"):
             shutil.copyfile(folder / name, target / name)
-        print(f"{folder} -> {target} and {BOOK}#{folder.name}")
+        print(f"{folder} -> {target} and {book}#{folder.name}")
 
 
 if __name__ == "__main__":

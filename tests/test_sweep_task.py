@@ -113,9 +113,24 @@ def test_a_policy_trained_on_the_task_is_a_candidate_of_its_sweep(tmp_path, caps
     err = capsys.readouterr().err
     assert "records the task options {'max_steps': 6}, which change the sweep's task" in err
     assert err.count("\n") == 1 and not (tmp_path / "x").exists()
+    # an evaluate folder on the sweep's episodes is a candidate as it is (read, not re-run); on others, refused
     evaluated = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / "e"), *SIZES]
-    assert cli.main([*evaluated, "--out", str(tmp_path / "x")]) == 2  # an evaluate folder: not on a task
-    assert "evaluates policy folders only" in capsys.readouterr().err
+    assert cli.main([*evaluated, "--out", str(out)]) == 0
+    placed = _json(out / "sweep.json")["points"][-1]
+    assert (placed["name"], placed["summary"]["reward"]) == ("alp0-e", row["summary"]["reward"])
+    fewer = ["evaluate", "--task", "point-gate", "--task-option", "max_steps=6", "--episodes", "2"]
+    assert cli.main([*fewer, "--policy", str(policy), *SIZES, "--out", str(tmp_path / "e2")]) == 0
+    capsys.readouterr()
+    again = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / "e2"), *SIZES]
+    assert cli.main([*again, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "has episodes=2, the sweep episodes=3" in err and err.count("\n") == 1
+    other_task = ["evaluate", "--task", "point-gate", "--task-option", "max_steps=5", "--episodes", "3"]
+    assert cli.main([*other_task, "--policy", str(policy), *SIZES, "--out", str(tmp_path / "e3")]) == 0
+    capsys.readouterr()
+    third = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / "e3"), *SIZES]
+    assert cli.main([*third, "--out", str(tmp_path / "x")]) == 2
+    assert "has task options {'max_steps': '5'}, the sweep {'max_steps': '6'}" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -123,7 +138,7 @@ def test_a_policy_trained_on_the_task_is_a_candidate_of_its_sweep(tmp_path, caps
     [
         ([*GATE, "--tracks", "s"], "--tracks applies to the vehicle task, not to task 'point-gate'."),
         ([*GATE, "--seeds", "2"], "--seeds applies to the vehicle task, not to task 'point-gate'."),
-        ([*GATE, "--policies", "somewhere"], "--policies entry somewhere is no policy folder (policy.json)"),
+        ([*GATE, "--policies", "somewhere"], "--policies entry somewhere is neither a policy folder (policy.json)"),
         ([*GATE, "--retime"], "--retime applies to the vehicle task"),
         (["--task-option", "max_steps=3"], "--task-option applies to a non-vehicle --task"),
         (["--task", "point-gate", "--task-option", "wings=2"], "task 'point-gate' has no option 'wings'"),

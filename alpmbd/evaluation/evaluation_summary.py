@@ -117,6 +117,14 @@ ORACLE_OUTCOMES = ("plan", "lookahead")
 
 EPISODE_SETTINGS = ("tracks", "seeds", "seed", "num_samples", "horizon", "temperature")
 """Settings two evaluations must share to be on the same episodes."""
+TASK_EPISODE_SETTINGS = ("task", "episodes", "seed", "num_samples", "horizon", "temperature")
+"""The same for two evaluations on a non-vehicle task (its ``task_options`` must also agree)."""
+
+
+def _task_options(config: dict) -> dict:
+    """A config's ``task_options`` (a dict, or JSON's list of pairs) as a dict of text values."""
+    given = config.get("task_options") or {}
+    return {str(k): str(v) for k, v in (given.items() if isinstance(given, dict) else given)}
 
 
 def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict:
@@ -124,7 +132,8 @@ def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict
 
     Args:
       path: the folder, or a packed one in a book (``BOOK.jsonl#NAME``, :mod:`alpmbd.records`).
-      ours: the settings it must share (:data:`EPISODE_SETTINGS` of a config as a dict).
+      ours: the settings it must share (:data:`EPISODE_SETTINGS` of a config as a dict; on a
+        non-vehicle ``task``, :data:`TASK_EPISODE_SETTINGS` and the ``task_options``).
       who: how errors name the run asking, e.g. ``"the sweep"``.
 
     Raises:
@@ -136,13 +145,19 @@ def read_evaluation(path: str | Path, ours: dict, who: str = "this run") -> dict
         summary, their = run["summary"], run["config"]
     except (OSError, ValueError):
         raise validation.InputError(f"{path} holds an unreadable summary.json or config.json.") from None
-    for key in EPISODE_SETTINGS:
-        if their.get(key) != ours[key]:
+    on_task = ours.get("task", "vehicle") != "vehicle"
+    for key in TASK_EPISODE_SETTINGS if on_task else EPISODE_SETTINGS:
+        if their.get(key, "vehicle" if key == "task" else None) != ours[key]:
             raise validation.InputError(
                 f"the evaluation in {path} has {key}={their.get(key)!r}, {who} {key}={ours[key]!r}; "
                 f"evaluate it on {who}'s episodes."
             )
-    expected = len(resolve_tracks(ours["tracks"])[0]) * ours["seeds"]
+    if on_task and _task_options(their) != _task_options(ours):
+        raise validation.InputError(
+            f"the evaluation in {path} has task options {_task_options(their)}, {who} {_task_options(ours)}; "
+            f"evaluate it on {who}'s episodes."
+        )
+    expected = ours["episodes"] if on_task else len(resolve_tracks(ours["tracks"])[0]) * ours["seeds"]
     if summary.get("summary", {}).get("episodes") != expected:
         raise validation.InputError(
             f"the evaluation in {path} has {summary.get('summary', {}).get('episodes')} episodes, {who} "

@@ -23,15 +23,17 @@ from alpmbd.tasks.vehicle import track_files
 def policy_entry(config, folder: str, index: int) -> dict:
     """What ``--policies`` entry ``folder`` is: an evaluate output (read now) or a policy folder (loaded now).
 
-    On a non-vehicle ``config.task`` only a policy folder trained on it, whose recorded task options give
-    the sweep's task, is a candidate."""
+    On a non-vehicle ``config.task`` a candidate is an evaluation on the sweep's episodes (the same task
+    options, episodes, seed, ``N``, ``H`` and temperature), or a policy folder trained on it, whose recorded
+    task options give the sweep's task."""
     path = Path(folder)
-    if config.task != registry.VEHICLE:
-        if not (path / "policy.json").is_file():
+    if config.task != registry.VEHICLE and not (path / "policy.json").is_file():
+        if not records.has_run(folder, ("summary", "config")):
             raise validation.InputError(
-                f"--policies entry {path} is no policy folder (policy.json); on task {config.task!r} the sweep "
-                "evaluates policy folders only."
+                f"--policies entry {path} is neither a policy folder (policy.json) nor an alpmbd evaluate folder "
+                f"(summary.json) or a packed one (BOOK.jsonl#NAME) on task {config.task!r}."
             )
+    elif config.task != registry.VEHICLE:
         scheduler = task_evaluation.load_task_policy(path, config.task, config.num_samples, config.temperature)
         given, recorded = dict(config.task_options), scheduler.meta.get("task_options") or {}
         task_evaluation.build_task(config.task, given, scheduler)  # the policy reads the task's observation
@@ -48,6 +50,7 @@ def policy_entry(config, folder: str, index: int) -> dict:
         }
     if records.has_run(folder, ("summary", "config")):
         summary = evaluate.read_evaluation(folder, dataclasses.asdict(config), "the sweep")
+        summary["summary"].setdefault("mean_ms_per_step", None)  # a task's evaluation times no step
         book, record = records.split_ref(folder)
         shown = provenance.portable_path(book) + (f"{records.REF_SEPARATOR}{record}" if record else "")
         return {
@@ -147,7 +150,7 @@ def point_row(payload: dict, kind: str) -> dict:
         "scheduler": s,
         "summary": payload["summary"],
         "groups": payload.get("groups", {}),
-        "latency_ms": payload["latency_ms"],
+        "latency_ms": payload.get("latency_ms", {}),
         "wall_s": payload["wall_s"],
     }
 
