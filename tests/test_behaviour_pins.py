@@ -57,7 +57,7 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert policy_io.policy_task(meta) == "vehicle" and policy.config.obs_dim in (5, 13)
     assert Path(SHIPPED_POLICY).name == "alp-tracks"
     runs = sorted(TRAINING_RUNS.glob("*/policy.json"))
-    curves = records.read_book(TRAINING_RUNS / "runs.jsonl")
+    curves = records.read_book(TRAINING_RUNS / "runs.jsonl") | records.read_book(TRAINING_RUNS / "traffic.jsonl")
     assert sorted(curves) == sorted(run.parent.name for run in runs)
     tasks = []
     for run in runs:
@@ -66,9 +66,10 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         config = ts.TrainConfig.from_dict(meta["train_config"])
         assert config.task == task and config.observation in ("paper", "preview")
         assert dict(config.task_options) == ({} if task == "vehicle" else {"count": 256})
+        assert config.sigma_low > 0 and config.ppo.reward_scale > 0
         assert curves[run.parent.name]["curve"]["iteration"][-1] == meta["iteration"]
         tasks.append(task)
-    assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 3)
+    assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 5)
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
