@@ -7,6 +7,9 @@
 #   floor0.2        sigma_max kept >= 0.2 (--sigma-range 0.2,3.0);
 #   floor0.2-lr1e-3 both;
 #   rs0.05          rewards x 0.05 before GAE, so collision penalties do not fill the shared gradient clip.
+# Round 2, after round 1 on val (floor0.2 never collided; rs0.05 was the only variant whose T and sigma_max
+# differed by kind, but it collided in cut-ins):
+#   rs0.05-floor0.2 both.
 # Run from the repository root of a clean checkout; finished runs and evaluations are skipped.
 set -euo pipefail
 source studies/lib.sh
@@ -16,9 +19,10 @@ declare -A VARIANTS=(
   [floor0.2]="--sigma-range 0.2,3.0"
   [floor0.2-lr1e-3]="--sigma-range 0.2,3.0 --lr 1e-3"
   [rs0.05]="--reward-scale 0.05"
+  [rs0.05-floor0.2]="--reward-scale 0.05 --sigma-range 0.2,3.0"
 )
 SEEDS=${SEEDS:-0}
-NAMES=${NAMES:-"lr1e-3 floor0.2 floor0.2-lr1e-3 rs0.05"}
+NAMES=${NAMES:-"lr1e-3 floor0.2 floor0.2-lr1e-3 rs0.05 rs0.05-floor0.2"}
 BOOK=results/evals/traffic-val/evaluations.jsonl
 E=runs/studies/traffic-val
 unpack $BOOK $E
@@ -34,4 +38,9 @@ for V in $NAMES; do
   done
 done
 pack $BOOK $E
-python studies/traffic/candidates.py $BOOK results/sweeps/traffic-val
+REFS=$(for V in $NAMES; do for SEED in $SEEDS; do printf "$BOOK#traffic-$V-s$SEED,"; done; done)
+REFS="$REFS$BOOK#traffic-alp-s0,$BOOK#traffic-alp-s1,$BOOK#traffic-alp-s2,"  # the first recipe (train_alp.sh)
+alpmbd sweep --task traffic --task-option scenarios=val --task-option count=200 --episodes 200 --quiet \
+  --out results/sweeps/traffic-val --policies "${REFS%,}"
+python studies/traffic/candidates.py $BOOK results/sweeps/traffic-val > results/sweeps/traffic-val/candidates.md
+python studies/traffic/choose.py results/sweeps/traffic-val results/evals/traffic-val/choice.json
