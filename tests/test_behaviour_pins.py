@@ -69,7 +69,7 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert config.sigma_low > 0 and config.ppo.reward_scale > 0
         assert curves[run.parent.name]["curve"]["iteration"][-1] == meta["iteration"]
         tasks.append(task)
-    assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 7)
+    assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 8)
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
