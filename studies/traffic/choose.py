@@ -51,6 +51,7 @@ def main(sweep: Path, out: Path) -> None:
         "rule": __doc__.split("\n\n", 2)[2].strip(),
         "recipe": {
             "chosen": chosen["name"],
+            "variant": chosen["name"].split("-", 2)[2].rsplit("-s", 1)[0],  # alpN-traffic-VARIANT-sK
             "best_fixed": target["best_fixed"],
             "variants": [
                 {k: p[k] for k in ("name", "mean_T", "reward", "collision_rate", "shortfall")}
