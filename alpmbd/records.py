@@ -12,11 +12,14 @@ lose nothing. A book is small (tens to a few hundred records), so the rewrite co
 
 Folders of run outputs (``alpmbd evaluate --out``: ``config.json``, ``summary.json``,
 ``episodes.json``) go into a book with :func:`pack_folders` and come back with
-:func:`unpack_book`: a record is then ``{file stem: parsed JSON}`` of one folder.
+:func:`unpack_book`: a record is then ``{file stem: parsed JSON}`` of one folder. A small
+binary file (a policy's ``policy.npz``) rides along under its whole file name as
+``{"base64": ...}`` (:func:`binary_entry`), and comes back byte for byte.
 """
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import fcntl
 import json
@@ -107,18 +110,42 @@ def put_record(path: str | Path, name: str, record: Any) -> None:
     put_records(path, [(name, record)])
 
 
-def pack_folders(folders: Mapping[str, str | Path], path: str | Path) -> dict[str, Any]:
-    """Put run folders into the book at ``path``: record ``name`` is ``{file stem: JSON}`` of ``folders[name]``.
+BINARY_SUFFIXES = (".npz",)
+"""Binary files :func:`pack_folders` takes along (base64, under their whole file name)."""
 
-    Every ``*.json`` file directly in a folder is taken (a folder without one is refused in
-    one sentence). Returns the records written.
+
+def binary_entry(data: bytes) -> dict[str, str]:
+    """A binary file's bytes as a record entry: ``{"base64": ...}``."""
+    return {"base64": base64.b64encode(data).decode("ascii")}
+
+
+def binary_bytes(entry: Any) -> bytes:
+    """Inverse of :func:`binary_entry` (ValueError for anything else)."""
+    if not isinstance(entry, dict) or set(entry) != {"base64"} or not isinstance(entry["base64"], str):
+        raise ValueError("a packed binary file must be {'base64': text}")
+    return base64.b64decode(entry["base64"].encode("ascii"), validate=True)
+
+
+def folder_record(folder: str | Path) -> dict[str, Any]:
+    """``{file stem: JSON}`` of every ``*.json`` directly in ``folder``, plus ``{file name: binary_entry}`` of
+    every binary file (:data:`BINARY_SUFFIXES`); a folder without a ``.json`` file is refused in one sentence."""
+    folder = Path(folder)
+    files = sorted(folder.glob("*.json"))
+    if not files:
+        raise validation.InputError(f"folder {folder} has no .json file to pack.")
+    record: dict[str, Any] = {f.stem: io.read_json(f) for f in files}
+    for suffix in BINARY_SUFFIXES:
+        for f in sorted(folder.glob(f"*{suffix}")):
+            record[f.name] = binary_entry(f.read_bytes())
+    return record
+
+
+def pack_folders(folders: Mapping[str, str | Path], path: str | Path) -> dict[str, Any]:
+    """Put run folders into the book at ``path``: record ``name`` is :func:`folder_record` of ``folders[name]``.
+
+    Returns the records written.
     """
-    records = {}
-    for name, folder in folders.items():
-        files = sorted(Path(folder).glob("*.json"))
-        if not files:
-            raise validation.InputError(f"folder {folder} has no .json file to pack.")
-        records[_check_name(name)] = {f.stem: io.read_json(f) for f in files}
+    records = {_check_name(name): folder_record(folder) for name, folder in folders.items()}
     put_records(path, records.items())
     return records
 
@@ -126,7 +153,8 @@ def pack_folders(folders: Mapping[str, str | Path], path: str | Path) -> dict[st
 def unpack_book(path: str | Path, out: str | Path, names: Iterable[str] | None = None) -> list[Path]:
     """Write records of the book at ``path`` (all, or ``names``) back as folders ``out/<name>/<stem>.json``.
 
-    A record must be ``{file stem: JSON}`` (what :func:`pack_folders` writes). Returns the folders written.
+    A record must be ``{file stem: JSON}`` (what :func:`pack_folders` writes; a binary file's entry, named with
+    its suffix, is written back as those bytes). Returns the folders written.
     """
     book = read_book(path)
     wanted = list(book) if names is None else list(names)
@@ -140,7 +168,14 @@ def unpack_book(path: str | Path, out: str | Path, names: Iterable[str] | None =
             raise validation.InputError(f"record {name!r} of {path} is not a packed folder ({{file stem: JSON}}).")
         folder = Path(out) / name
         for stem, payload in record.items():
-            io.write_json(folder / f"{stem}.json", payload)
+            if stem.endswith(BINARY_SUFFIXES):
+                try:
+                    io.write_bytes(folder / stem, binary_bytes(payload))
+                except ValueError:
+                    bad = f"record {name!r} of {path} holds a bad binary file {stem!r}."
+                    raise validation.InputError(bad) from None
+            else:
+                io.write_json(folder / f"{stem}.json", payload)
         folders.append(folder)
     return folders
 

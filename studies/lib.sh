@@ -5,3 +5,5 @@ unpack() { [ ! -f "$1" ] || alpmbd book unpack "$1" "$2" >/dev/null; }
 pack() { alpmbd book pack "$1" "$2"/*/; }
 # evaluate_into FOLDER ARGS...: `alpmbd evaluate ARGS... --out FOLDER`, unless FOLDER is already done.
 evaluate_into() { local out=$1; shift; [ -f "$out/summary.json" ] || alpmbd evaluate "$@" --quiet --out "$out"; }
+# has_record BOOK NAME: whether the book holds record NAME (e.g. a packed training run).
+has_record() { [ -f "$1" ] && python -c "import sys; from alpmbd import records; sys.exit(sys.argv[2] not in records.read_book(sys.argv[1]))" "$1" "$2"; }

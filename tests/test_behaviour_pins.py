@@ -56,20 +56,22 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         policy, params, meta = policy_io.load_policy(ROOT / "alpmbd/policies" / name, expect_task="vehicle")
         assert policy_io.policy_task(meta) == "vehicle" and policy.config.obs_dim in (5, 13)
     assert Path(SHIPPED_POLICY).name == "alp-tracks"
-    runs = sorted(TRAINING_RUNS.glob("*/policy.json"))
-    curves = records.read_book(TRAINING_RUNS / "runs.jsonl") | records.read_book(TRAINING_RUNS / "traffic.jsonl")
-    assert sorted(curves) == sorted(run.parent.name for run in runs)
-    tasks = []
-    for run in runs:
-        task = "traffic" if run.parent.name.startswith("traffic-") else "vehicle"
-        policy, params, meta = policy_io.load_policy(run.parent, expect_task=task)
+    # the vehicle's development runs are folders (curves in runs.jsonl); the traffic runs are records of
+    # traffic.jsonl that hold their policy too (policy.json and policy.npz), loaded in place as BOOK#NAME
+    vehicle_curves = records.read_book(TRAINING_RUNS / "runs.jsonl")
+    folders = sorted(TRAINING_RUNS.glob("*/policy.json"))
+    assert sorted(vehicle_curves) == sorted(run.parent.name for run in folders)
+    traffic = records.read_book(TRAINING_RUNS / "traffic.jsonl")
+    sources = [(run.parent, vehicle_curves[run.parent.name], "vehicle") for run in folders]
+    sources += [(f"{TRAINING_RUNS / 'traffic.jsonl'}#{name}", record, "traffic") for name, record in traffic.items()]
+    for source, record, task in sources:
+        policy, params, meta = policy_io.load_policy(source, expect_task=task)
         config = ts.TrainConfig.from_dict(meta["train_config"])
         assert config.task == task and config.observation in ("paper", "preview")
         assert dict(config.task_options) == ({} if task == "vehicle" else {"count": 256})
         assert config.sigma_low > 0 and config.ppo.reward_scale > 0
-        assert curves[run.parent.name]["curve"]["iteration"][-1] == meta["iteration"]
-        tasks.append(task)
-    assert (tasks.count("vehicle"), tasks.count("traffic")) == (9, 8)
+        assert record["curve"]["iteration"][-1] == meta["iteration"]
+    assert (len(folders), len(traffic)) == (9, 8)
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():

@@ -92,3 +92,31 @@ def test_the_book_command_packs_lists_and_unpacks_run_folders(tmp_path, capsys):
     assert "book must be a .jsonl file, got" in capsys.readouterr().err
     assert cli.main(["book", "pack", book, folders[0], str(tmp_path / "nope")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_a_policy_folder_packs_with_its_npz_and_loads_in_place_from_the_book(tmp_path):
+    import jax
+    import numpy as np
+
+    from alpmbd.adaptive import ALPSpace, PolicyConfig, SchedulerPolicy, policy_io
+
+    policy = SchedulerPolicy(ALPSpace(T_min=2, T_max=6), PolicyConfig(hidden=(4,), obs_scale=(1.0,) * 3))
+    params = policy.init(jax.random.PRNGKey(3))
+    policy_io.save_policy(tmp_path / "run", policy, params, {"task": "vehicle", "iteration": 7})
+    book = tmp_path / "training.jsonl"
+    (record,) = records.pack_folders({"run": tmp_path / "run"}, book).values()
+    assert sorted(record) == ["policy", "policy.npz"] and set(record["policy.npz"]) == {"base64"}
+    (back,) = records.unpack_book(book, tmp_path / "out")
+    assert (back / "policy.npz").read_bytes() == (tmp_path / "run" / "policy.npz").read_bytes()
+    ref = f"{book}#run"
+    assert policy_io.is_policy_source(ref) and not policy_io.is_policy_source(f"{book}#other")
+    _, loaded, meta = policy_io.load_policy(ref, expect_task="vehicle")
+    assert meta["iteration"] == 7
+    for a, b in zip(jax.tree_util.tree_leaves(loaded), jax.tree_util.tree_leaves(params), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    wrong_task = f"the policy in {ref} was trained on task 'vehicle', not 'traffic'"
+    with pytest.raises(validation.InputError, match=wrong_task):  # the error names the reference, not a scratch folder
+        policy_io.load_policy(ref, expect_task="traffic")
+    records.put_record(book, "bad", {"policy": record["policy"], "policy.npz": {"base64": "not base64!"}})
+    with pytest.raises(validation.InputError, match="record 'bad' of .* holds a bad binary file 'policy.npz'"):
+        records.unpack_book(book, tmp_path / "out2", ["bad"])

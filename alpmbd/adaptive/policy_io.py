@@ -8,12 +8,14 @@ the learning curve sits beside it as ``curve.csv``. No pickle anywhere.
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import jax
 import numpy as np
 
+from alpmbd import records
 from alpmbd.adaptive import checkpoint
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import SPACES, Space
@@ -89,16 +91,36 @@ def save_policy(directory: str | Path, policy: SchedulerPolicy, params: Any, met
     )
 
 
+def is_policy_source(source: str | Path) -> bool:
+    """Whether ``source`` holds a saved policy: a folder with ``policy.json``, or a book record ``BOOK.jsonl#NAME``
+    with ``policy`` and ``policy.npz`` entries (a packed policy folder, :mod:`alpmbd.records`)."""
+    path, name = records.split_ref(source)
+    if name is None:
+        return (path / "policy.json").is_file()
+    return records.has_run(source, ("policy", "policy.npz"))
+
+
 def load_policy(
     directory: str | Path, expect_kind: str | None = None, expect_task: str | None = None
 ) -> tuple[SchedulerPolicy, Any, dict]:
-    """Read a saved policy folder; returns ``(policy, params, policy.json payload)``.
+    """Read a saved policy folder, or a packed one ``BOOK.jsonl#NAME``; returns ``(policy, params, policy.json
+    payload)``.
 
     Raises:
       InputError: missing/corrupt files, another format, non-finite parameters, another
         scheduler kind than ``expect_kind``, or another task than ``expect_task``
         (:func:`check_policy_task`).
     """
+    book, name = records.split_ref(directory)
+    if name is not None:
+        if not is_policy_source(directory):
+            raise InputError(f"{directory} is no packed policy (a record of {book} with policy and policy.npz).")
+        with tempfile.TemporaryDirectory() as tmp:
+            (folder,) = records.unpack_book(book, tmp, [name])
+            try:
+                return load_policy(folder, expect_kind, expect_task)
+            except InputError as err:
+                raise InputError(str(err).replace(str(folder), str(directory))) from None
     directory = Path(directory)
     meta = checkpoint.load_json(directory / "policy.json")
     if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:

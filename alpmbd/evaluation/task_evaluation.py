@@ -67,15 +67,16 @@ class TaskPolicy:
 
 
 def load_task_policy(path: str | Path, task_name: str, num_samples: int, temperature: float) -> TaskPolicy:
-    """The policy in ``path``, which must have been trained on ``task_name``."""
-    from alpmbd import provenance
+    """The policy in ``path`` (a folder, or a packed one ``BOOK.jsonl#NAME``), trained on ``task_name``."""
+    from alpmbd import provenance, records
 
-    folder = Path(path)
-    if not folder.is_dir():
-        raise validation.InputError(f"policy folder {folder} does not exist (or is not a folder).")
-    policy, params, meta = load_policy(folder, expect_task=task_name)
+    book, name = records.split_ref(path)
+    if name is None and not book.is_dir():
+        raise validation.InputError(f"policy folder {book} does not exist (or is not a folder).")
+    policy, params, meta = load_policy(path, expect_task=task_name)
     config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
-    return TaskPolicy(policy, params, config, meta, provenance.portable_path(folder))
+    shown = provenance.portable_path(book) + ("" if name is None else f"{records.REF_SEPARATOR}{name}")
+    return TaskPolicy(policy, params, config, meta, shown)
 
 
 def build_task(name: str, options: dict, policy: TaskPolicy | None):

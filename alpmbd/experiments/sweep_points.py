@@ -14,6 +14,7 @@ from pathlib import Path
 import jax
 
 from alpmbd import io, mpc, provenance, records, validation
+from alpmbd.adaptive import policy_io
 from alpmbd.evaluation import task_evaluation
 from alpmbd.experiments import evaluate
 from alpmbd.tasks import registry, vehicle
@@ -27,14 +28,14 @@ def policy_entry(config, folder: str, index: int) -> dict:
     options, episodes, seed, ``N``, ``H`` and temperature), or a policy folder trained on it, whose recorded
     task options give the sweep's task."""
     path = Path(folder)
-    if config.task != registry.VEHICLE and not (path / "policy.json").is_file():
+    if config.task != registry.VEHICLE and not policy_io.is_policy_source(folder):
         if not records.has_run(folder, ("summary", "config")):
             raise validation.InputError(
                 f"--policies entry {path} is neither a policy folder (policy.json) nor an alpmbd evaluate folder "
                 f"(summary.json) or a packed one (BOOK.jsonl#NAME) on task {config.task!r}."
             )
     elif config.task != registry.VEHICLE:
-        scheduler = task_evaluation.load_task_policy(path, config.task, config.num_samples, config.temperature)
+        scheduler = task_evaluation.load_task_policy(folder, config.task, config.num_samples, config.temperature)
         given, recorded = dict(config.task_options), scheduler.meta.get("task_options") or {}
         task_evaluation.build_task(config.task, given, scheduler)  # the policy reads the task's observation
         if registry.task_options(config.task, recorded | given) != registry.task_options(config.task, given):
@@ -44,9 +45,9 @@ def policy_entry(config, folder: str, index: int) -> dict:
             )
         return {
             "kind": "policy",
-            "path": provenance.portable_path(path),
+            "path": scheduler.path,
             "scheduler": scheduler,
-            "name": f"alp{index}-{path.name}",
+            "name": f"alp{index}-{records.run_name(folder)}",
         }
     if records.has_run(folder, ("summary", "config")):
         summary = evaluate.read_evaluation(folder, dataclasses.asdict(config), "the sweep")

@@ -29,11 +29,11 @@ unpack $BOOK $E
 for V in $NAMES; do
   for SEED in $SEEDS; do
     RUN=runs/traffic-$V-s$SEED
-    if [ ! -f results/training/traffic-$V-s$SEED/policy.json ]; then
+    if ! has_record results/training/traffic.jsonl traffic-$V-s$SEED; then
       [ -f $RUN/policy.json ] || alpmbd train "${COMMON[@]}" ${VARIANTS[$V]} --seed $SEED --out $RUN
       python studies/pack_training.py --book results/training/traffic.jsonl $RUN
     fi
-    evaluate_into $E/traffic-$V-s$SEED --policy results/training/traffic-$V-s$SEED --task traffic \
+    evaluate_into $E/traffic-$V-s$SEED --policy results/training/traffic.jsonl#traffic-$V-s$SEED --task traffic \
       --task-option scenarios=val --task-option count=200 --episodes 200
   done
 done

@@ -16,7 +16,7 @@ MAIN=(traffic-$RECIPE-s0 traffic-$RECIPE-s1 traffic-$RECIPE-s2)  # the recipe's 
 WT=(traffic-$RECIPE-wT0.1-s0 traffic-$RECIPE-wT0.3-s0)           # the recipe at two more compute weights
 C=(--task traffic --task-option count=256 --sigma-init 0.3 --sigma-range 0.2,3.0 --steps 122880 --quiet)
 for RUN in "${MAIN[@]}" "${WT[@]}"; do  # train what is not committed yet (recipe.sh trained seed 0)
-  [ -f results/training/$RUN/policy.json ] && continue
+  has_record results/training/traffic.jsonl $RUN && continue
   SEED=${RUN##*-s}; W=$(echo $RUN | sed -n 's/.*-wT\([0-9.]*\)-s.*/\1/p')
   [ -f runs/$RUN/policy.json ] || alpmbd train "${C[@]}" --seed $SEED ${W:+--w-T $W} --out runs/$RUN
   python studies/pack_training.py --book results/training/traffic.jsonl runs/$RUN
@@ -28,7 +28,7 @@ for SET in test ood; do
   unpack $BOOK $E
   POLICIES=("${MAIN[@]}")
   [ $SET = test ] && POLICIES+=("${WT[@]}")  # the w_T curve is drawn on test only
-  for P in "${POLICIES[@]}"; do evaluate_into $E/$P --policy results/training/$P "${ON[@]}"; done
+  for P in "${POLICIES[@]}"; do evaluate_into $E/$P --policy results/training/traffic.jsonl#$P "${ON[@]}"; done
   REFS=$(printf "$BOOK#%s," "${POLICIES[@]}")
   if [ $SET = test ]; then
     evaluate_into $E/oracle --oracle --oracle-outcome lookahead --oracle-probes 1 --oracle-segment 20 \
@@ -45,7 +45,7 @@ python studies/traffic/overtake_table.py results/evals/traffic-test/evaluations.
   --alp $JOINED --fixed lp-sigma0.3-T17,vp-T17,cem-T17,mppi-T17 > results/traffic/overtake-table.md
 python studies/traffic/wt_curve.py results/sweeps/traffic-test results/evals/traffic-test/evaluations.jsonl \
   --runs 0.02:$JOINED 0.1:${WT[0]} 0.3:${WT[1]} --out results/traffic/wt-curve.png > results/traffic/wt-curve.md
-python studies/traffic/compute_vs_ttc.py "${MAIN[@]/#/results/training/}" --set test --count $COUNT \
+python studies/traffic/compute_vs_ttc.py "${MAIN[@]/#/results/training/traffic.jsonl#}" --set test --count $COUNT \
   --out results/traffic/compute-vs-ttc
-python studies/traffic/overtake_gif.py results/training/traffic-$RECIPE-s0 --set test --count $COUNT --index 1 \
+python studies/traffic/overtake_gif.py results/training/traffic.jsonl#traffic-$RECIPE-s0 --set test --count $COUNT --index 1 \
   --out results/traffic/overtake-test-1.gif

@@ -10,7 +10,7 @@ for SEED in 0 1 2; do
   [ -f $O/policy.json ] || alpmbd train --task traffic --task-option count=256 --sigma-init 0.3 --steps 122880 \
     --seed $SEED --quiet --out $O
 done
-python studies/pack_training.py runs/traffic-alp-s0 runs/traffic-alp-s1 runs/traffic-alp-s2
+python studies/pack_training.py --book results/training/traffic.jsonl runs/traffic-alp-s{0,1,2}
 # each policy on the 200 val scenarios, once each (the episodes of results/sweeps/traffic-val); recipe.sh places
 # them on the val sweep beside the later variants
 source studies/lib.sh
@@ -18,7 +18,7 @@ BOOK=results/evals/traffic-val/evaluations.jsonl
 E=runs/studies/traffic-val
 unpack $BOOK $E
 for SEED in 0 1 2; do
-  evaluate_into $E/traffic-alp-s$SEED --policy results/training/traffic-alp-s$SEED --task traffic \
+  evaluate_into $E/traffic-alp-s$SEED --policy results/training/traffic.jsonl#traffic-alp-s$SEED --task traffic \
     --task-option scenarios=val --task-option count=200 --episodes 200
 done
 pack $BOOK $E
