@@ -42,5 +42,5 @@ REFS=$(for V in $NAMES; do for SEED in $SEEDS; do printf "$BOOK#traffic-$V-s$SEE
 REFS="$REFS$BOOK#traffic-alp-s0,$BOOK#traffic-alp-s1,$BOOK#traffic-alp-s2,"  # the first recipe (train_alp.sh)
 alpmbd sweep --task traffic --task-option scenarios=val --task-option count=200 --episodes 200 --quiet \
   --out results/sweeps/traffic-val --policies "${REFS%,}"
-python studies/traffic/candidates.py $BOOK results/sweeps/traffic-val > results/sweeps/traffic-val/candidates.md
+python studies/traffic/candidates.py $BOOK results/sweeps/traffic-val  # the table in docs/traffic.md
 python studies/traffic/choose.py results/sweeps/traffic-val results/evals/traffic-val/choice.json

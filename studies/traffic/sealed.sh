@@ -37,15 +37,23 @@ for SET in test ood; do
   fi
   pack $BOOK $E
   alpmbd sweep "${ON[@]}" --quiet --out results/sweeps/traffic-$SET --policies "${REFS%,}"
-  python studies/traffic/candidates.py $BOOK results/sweeps/traffic-$SET > results/sweeps/traffic-$SET/candidates.md
 done
 JOINED=$(IFS=,; echo "${MAIN[*]}")
 mkdir -p results/traffic
-python studies/traffic/overtake_table.py results/evals/traffic-test/evaluations.jsonl results/sweeps/traffic-test \
-  --alp $JOINED --fixed lp-sigma0.3-T17,vp-T17,cem-T17,mppi-T17 > results/traffic/overtake-table.md
-python studies/traffic/wt_curve.py results/sweeps/traffic-test results/evals/traffic-test/evaluations.jsonl \
-  --runs 0.02:$JOINED 0.1:${WT[0]} 0.3:${WT[1]} --out results/traffic/wt-curve.png > results/traffic/wt-curve.md
-python studies/traffic/compute_vs_ttc.py "${MAIN[@]/#/results/training/traffic.jsonl#}" --set test --count $COUNT \
-  --out results/traffic/compute-vs-ttc
-python studies/traffic/overtake_gif.py results/training/traffic.jsonl#traffic-$RECIPE-s0 --set test --count $COUNT --index 1 \
-  --out results/traffic/overtake-test-1.gif
+{
+  echo "# Traffic: the sealed evaluation (made by studies/traffic/sealed.sh)"
+  echo
+  for SET in test ood; do
+    python studies/traffic/candidates.py results/evals/traffic-$SET/evaluations.jsonl results/sweeps/traffic-$SET
+    echo
+  done
+  python studies/traffic/overtake_table.py results/evals/traffic-test/evaluations.jsonl results/sweeps/traffic-test \
+    --alp $JOINED --fixed lp-sigma0.3-T17,vp-T17,cem-T17,mppi-T17
+  echo
+  python studies/traffic/wt_curve.py results/sweeps/traffic-test results/evals/traffic-test/evaluations.jsonl \
+    --runs 0.02:$JOINED 0.1:${WT[0]} 0.3:${WT[1]} --out results/traffic/wt-curve.png
+} > results/traffic/sealed.md
+python studies/traffic/compute_vs_ttc.py "${MAIN[@]/#/results/training/traffic.jsonl#}" --set test \
+  --count $COUNT --out results/traffic/compute-vs-ttc
+python studies/traffic/overtake_gif.py results/training/traffic.jsonl#traffic-$RECIPE-s0 --set test \
+  --count $COUNT --index 1 --out results/traffic/overtake-test-1.gif
