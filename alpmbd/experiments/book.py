@@ -116,7 +116,8 @@ def add_subcommand(subparsers) -> None:
         COMMAND,
         help="run folders into one book of compact records (.jsonl) and back",
         description="Pack run folders (e.g. alpmbd evaluate outputs) into one book of compact records, one JSON "
-        "line per run, unpack records back into folders, or list a book's records.",
+        "line per run (every .json file, and .npz files as base64), unpack records back into folders, or list a "
+        "book's records.",
     )
     p.add_argument("action", choices=ACTIONS, help="pack FOLDER... into BOOK, unpack BOOK into OUT, or list BOOK")
     p.add_argument("book", help="the book, a .jsonl file")
