@@ -71,7 +71,7 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert dict(config.task_options) == ({} if task == "vehicle" else {"count": 256})
         assert config.sigma_low > 0 and config.ppo.reward_scale > 0
         assert record["curve"]["iteration"][-1] == meta["iteration"]
-    assert (len(folders), len(traffic)) == (9, 10)
+    assert (len(folders), len(traffic)) == (9, 12)
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
