@@ -210,8 +210,13 @@ def test_train_and_evaluate_run_it_from_the_command_line(tmp_path, capsys):
     from alpmbd import cli
 
     run = str(tmp_path / "run")
-    options = ["--task", "traffic", "--task-option", "count=4"]
+    options = ["--task", "traffic", "--task-option", "count=4", "--sigma-range", "0.2,3.0", "--reward-scale", "0.05"]
     assert cli.main(["train", *options, "--envs", "2", "--rollout", "4", "--steps", "8", "--quiet", "--out", run]) == 0
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert (config["sigma_low"], config["sigma_high"], config["ppo"]["reward_scale"]) == (0.2, 3.0, 0.05)
+    space = json.loads((tmp_path / "run" / "policy.json").read_text())["space"]
+    assert (space["sigma_low"], space["sigma_high"]) == (0.2, 3.0)  # the policy applies sigma_max in [0.2, 3]
+    assert cli.main(["train", "--resume", run, "--reward-scale", "1.0", "--quiet"]) == 2  # a resume keeps its config
     out = str(tmp_path / "eval")
     argv = ["evaluate", "--policy", run, "--task", "traffic", "--task-option", "scenarios=val"]
     assert cli.main([*argv, "--task-option", "count=4", "--episodes", "2", "--quiet", "--out", out]) == 0
@@ -263,6 +268,7 @@ def test_an_evaluation_drives_each_scenario_in_order_and_records_its_kind():
 
 
 def test_the_oracle_and_best_of_k_evaluate_on_traffic_with_the_oracles_own_sigmas():
+    from alpmbd import sampler
     from alpmbd.evaluation import lookahead_oracle, oracle, task_evaluation
     from alpmbd.experiments.evaluate_config import EvaluateConfig
 
@@ -270,18 +276,17 @@ def test_the_oracle_and_best_of_k_evaluate_on_traffic_with_the_oracles_own_sigma
     short = TrafficTask(
         task.scenario, task.params, tuple(dataclasses.replace(s, duration=0.5) for s in task.train_scenarios)
     )
-    config = EvaluateConfig(
-        oracle=True, oracle_outcome="lookahead", oracle_probes=1, oracle_segment=2, oracle_window=3,
-        oracle_sigmas=(0.1, 0.3), num_samples=8, task="traffic",
-    )  # fmt: skip
-    scheduler = config.scheduler()
-    assert isinstance(scheduler, lookahead_oracle.LookaheadOracleScheduler) and scheduler.grid.sigmas == (0.1, 0.3)
-    assert scheduler.describe()["sigmas"] == [0.1, 0.3]
+    config = EvaluateConfig(oracle=True, oracle_outcome="lookahead", oracle_sigmas=(0.1, 0.3), task="traffic")
+    made = config.scheduler()  # --oracle-sigmas reaches the oracle's grid
+    assert isinstance(made, lookahead_oracle.LookaheadOracleScheduler) and made.describe()["sigmas"] == [0.1, 0.3]
+    grid = lookahead_oracle.LookaheadGrid(Ts=(2, 3), sigmas=(0.1, 0.3), probes=1, segment=2, window=3)
+    scheduler = lookahead_oracle.LookaheadOracleScheduler(grid, sampler.SamplerConfig(num_samples=8))
     result = task_evaluation.evaluate_task(short, scheduler, 2, 0, 4, 2, progress=False)
     assert [r["steps"] for r in result["episodes"]] == [5, 5]
     for r in result["episodes"]:  # choices at steps 0, 2, 4, each 0.1 or 0.3: the 5 steps sum to 0.5 + 0.2 k
         k = (5 * r["mean_sigma_max"] - 0.5) / 0.2
         assert abs(k - round(k)) < 1e-4 and 0 <= round(k) <= 5, r
+        assert 2.0 <= r["mean_T"] <= 3.0
     best = oracle.best_of_scheduler("lp", 3, 2, {"sigma_max": 0.3}, 8, traffic.TEMPERATURE)
     out = task_evaluation.evaluate_task(short, best, 2, 0, 4, 2, progress=False)
     assert [r["mean_T"] for r in out["episodes"]] == [3.0, 3.0]
