@@ -3,8 +3,10 @@ and its planned trajectory, and ``T`` and ``sigma_max`` per step as bars.
 
 Run from the repository root: ``python studies/traffic/overtake_gif.py POLICY --set SET --count N --index I
 --out GIF``. Scenario ``I`` of the first ``N`` of ``SET`` is driven with the keys of its episode in ``alpmbd
-evaluate --task traffic --episodes N`` (episode ``I``), so the GIF shows that very episode. The scenario is
-picked by a rule, not by its outcome: the first ``overtake`` scenario of the set is index 1 (kind ``i % 4``).
+evaluate --task traffic --episodes N`` (episode ``I``): the same scenario, keys and policy. It runs unbatched,
+one compiled control step at a time, so its floating-point rounding can differ from the batched evaluation's
+and the two can drift apart slightly (the printed line gives its reward, to compare). The scenario is picked
+by a rule, not by its outcome: the first ``overtake`` scenario of the set is index 1 (kind ``i % 4``).
 """
 
 import argparse
