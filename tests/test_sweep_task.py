@@ -118,19 +118,21 @@ def test_a_policy_trained_on_the_task_is_a_candidate_of_its_sweep(tmp_path, caps
     assert cli.main([*evaluated, "--out", str(out)]) == 0
     placed = _json(out / "sweep.json")["points"][-1]
     assert (placed["name"], placed["summary"]["reward"]) == ("alp0-e", row["summary"]["reward"])
-    fewer = ["evaluate", "--task", "point-gate", "--task-option", "max_steps=6", "--episodes", "2"]
-    assert cli.main([*fewer, "--policy", str(policy), *SIZES, "--out", str(tmp_path / "e2")]) == 0
+    # the same evaluation as if run with other episodes, or other task options: refused, nothing written
+    import shutil
+
+    for name, change in (("e2", {"episodes": 2}), ("e3", {"task_options": [["max_steps", "5"]]})):
+        shutil.copytree(tmp_path / "e", tmp_path / name)
+        (tmp_path / name / "config.json").write_text(json.dumps(_json(tmp_path / "e" / "config.json") | change))
     capsys.readouterr()
-    again = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / "e2"), *SIZES]
-    assert cli.main([*again, "--out", str(tmp_path / "x")]) == 2
-    err = capsys.readouterr().err
-    assert "has episodes=2, the sweep episodes=3" in err and err.count("\n") == 1
-    other_task = ["evaluate", "--task", "point-gate", "--task-option", "max_steps=5", "--episodes", "3"]
-    assert cli.main([*other_task, "--policy", str(policy), *SIZES, "--out", str(tmp_path / "e3")]) == 0
-    capsys.readouterr()
-    third = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / "e3"), *SIZES]
-    assert cli.main([*third, "--out", str(tmp_path / "x")]) == 2
-    assert "has task options {'max_steps': '5'}, the sweep {'max_steps': '6'}" in capsys.readouterr().err
+    for name, message in (
+        ("e2", "has episodes=2, the sweep episodes=3"),
+        ("e3", "has task options {'max_steps': '5'}, the sweep {'max_steps': '6'}"),
+    ):
+        again = ["sweep", *GATE, "--quick", "--policies", str(tmp_path / name), *SIZES]
+        assert cli.main([*again, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1 and not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize(
