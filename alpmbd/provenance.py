@@ -51,6 +51,14 @@ def portable_path(path: str | Path) -> str:
     return p.as_posix()
 
 
+def portable_ref(source: str | Path) -> str:
+    """:func:`portable_path` of a folder, or of a book reference ``BOOK.jsonl#NAME`` (its book part)."""
+    from alpmbd import records
+
+    book, name = records.split_ref(source)
+    return portable_path(book) + ("" if name is None else f"{records.REF_SEPARATOR}{name}")
+
+
 def portable_paths(payload):
     """``payload`` (JSON-like) with every string naming an existing absolute path made :func:`portable_path`."""
     if isinstance(payload, dict):

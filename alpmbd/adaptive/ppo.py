@@ -240,8 +240,7 @@ def make_iteration(env: SchedulerEnv, policy: SchedulerPolicy, config: PPOConfig
         last_value = policy.value(
             state.params, jax.vmap(env.observe)(env_state), jax.vmap(env.critic_features)(env_state)
         )
-        reward = tr.reward if config.reward_scale == 1.0 else tr.reward * config.reward_scale
-        adv, target = gae(reward, value, tr.done, last_value, config.gamma, config.gae_lambda)
+        adv, target = gae(tr.reward * config.reward_scale, value, tr.done, last_value, config.gamma, config.gae_lambda)
         flat = jax.tree_util.tree_map(
             lambda x: x.reshape((config.steps_per_iteration,) + x.shape[2:]),
             _Batch(obs, critic_in, action, logp, value, adv, target),

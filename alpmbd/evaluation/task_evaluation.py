@@ -75,8 +75,7 @@ def load_task_policy(path: str | Path, task_name: str, num_samples: int, tempera
         raise validation.InputError(f"policy folder {book} does not exist (or is not a folder).")
     policy, params, meta = load_policy(path, expect_task=task_name)
     config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
-    shown = provenance.portable_path(book) + ("" if name is None else f"{records.REF_SEPARATOR}{name}")
-    return TaskPolicy(policy, params, config, meta, shown)
+    return TaskPolicy(policy, params, config, meta, provenance.portable_ref(path))
 
 
 def build_task(name: str, options: dict, policy: TaskPolicy | None):
@@ -150,16 +149,12 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
             "valid": valid,
         }
 
-    if driver is not None and hasattr(driver, "plan_fn"):
-        plan_fn = driver.plan_fn(task, config)
-
-        def one_planned(k_start, key):
-            state0 = start(k_start)
-            return reduce(mpc.run_planned_episode(task, config, key, state0, num_steps, plan_fn), state0)
-
-        return jax.jit(jax.vmap(one_planned))
     if driver is not None:
-        episode = driver.episode_fn(task, config, num_steps)
+        if hasattr(driver, "plan_fn"):
+            plan_fn = driver.plan_fn(task, config)
+            episode = lambda state0, key: mpc.run_planned_episode(task, config, key, state0, num_steps, plan_fn)  # noqa: E731
+        else:
+            episode = driver.episode_fn(task, config, num_steps)
 
         def one_episode(k_start, key):
             state0 = start(k_start)

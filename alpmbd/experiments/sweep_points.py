@@ -52,11 +52,9 @@ def policy_entry(config, folder: str, index: int) -> dict:
     if records.has_run(folder, ("summary", "config")):
         summary = evaluate.read_evaluation(folder, dataclasses.asdict(config), "the sweep")
         summary["summary"].setdefault("mean_ms_per_step", None)  # a task's evaluation times no step
-        book, record = records.split_ref(folder)
-        shown = provenance.portable_path(book) + (f"{records.REF_SEPARATOR}{record}" if record else "")
         return {
             "kind": "evaluated",
-            "path": shown,
+            "path": provenance.portable_ref(folder),
             "payload": summary,
             "name": f"alp{index}-{records.run_name(folder)}",
         }

@@ -57,5 +57,5 @@ def traffic_training_task(*, scenarios: str, count: int, max_vehicles: int) -> T
     evaluation drives each in order)."""
     validation.check_int_at_least("count", count, 1)
     bank = resolve_scenarios(scenarios, count)
-    sealed = scenarios if scenarios in SEALED else None
+    sealed = TrafficOptions(scenarios, count, max_vehicles).sealed_set
     return TrafficTask(bank[0], TrafficParams(max_vehicles=max_vehicles), train_scenarios=bank, sealed_set=sealed)

@@ -206,9 +206,7 @@ class TrafficTask:
         """A training start: a scenario from :attr:`train_scenarios` (uniform), at its ego start."""
         if not self.train_scenarios:
             return self.reset()
-        bank = _stacked(self.train_scenarios, self.params.max_vehicles, self.params.vehicle.dt)
-        index = jax.random.randint(key, (), 0, len(self.train_scenarios))
-        return self.reset(jax.tree_util.tree_map(lambda a: jnp.asarray(a)[index], bank))
+        return self.indexed_start(jax.random.randint(key, (), 0, len(self.train_scenarios)))
 
     @property
     def num_starts(self) -> int:
