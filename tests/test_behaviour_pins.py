@@ -91,10 +91,19 @@ def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
         on_iteration=lambda s, m: rows.append(ts._curve_row(int(s.iteration), 0, 0, m)),
     )
     recorded = ts.read_curve(run / "curve.csv")[:1]
+    # What is exact on any CPU: the sampled actions' T and the episode counts. The floats are exact on the CPU
+    # the run was recorded on; on another one (measured on a 2-core AMD EPYC with AVX-512, 2026-12-24) the
+    # networks' dot products round differently (sigma_max 7.6e-5 relative), the closed-loop episodes drift
+    # with it, and the first iteration's reward differs by 2.1e-3 relative, its policy loss by 1.8e-4
+    # (absolute), its value loss by 9e-6 and its entropy by 4.4e-4 relative. The bounds are 5x those.
     for now, then in zip(rows, recorded, strict=True):
-        assert (now["collisions"], now["episodes"]) == (then["collisions"], then["episodes"])
-        for key in ("reward", "task_reward", "T", "sigma_max", "policy_loss", "value_loss", "entropy"):
-            assert now[key] == pytest.approx(then[key], rel=1e-4), key
+        assert (now["collisions"], now["episodes"], now["T"]) == (then["collisions"], then["episodes"], then["T"])
+        assert now["sigma_max"] == pytest.approx(then["sigma_max"], rel=4e-4)
+        for key in ("reward", "task_reward"):
+            assert now[key] == pytest.approx(then[key], rel=1.1e-2), key
+        assert now["policy_loss"] == pytest.approx(then["policy_loss"], abs=1e-3)
+        assert now["value_loss"] == pytest.approx(then["value_loss"], rel=5e-5)
+        assert now["entropy"] == pytest.approx(then["entropy"], rel=2.2e-3)
 
 
 def test_a_committed_table1_row_re_runs_to_its_recorded_scores(tmp_path):

@@ -3,7 +3,8 @@
 :func:`add_command` registers an experiment module's ``alpmbd`` subcommand: its options are the
 :func:`~alpmbd.experiments.config_args.option` fields of the module's ``Config``, then any ``arguments`` the
 command adds itself (positional arguments, mutually exclusive groups, presets such as ``--quick``), then the
-common ``--quiet`` and ``--out`` (:func:`alpmbd.experiments.common.add_run_args`). Its handler,
+common ``--quiet`` and ``--out`` (:func:`alpmbd.experiments.common.add_run_args`), and, for a command whose units
+may run on a cluster, ``--executor`` (:mod:`alpmbd.experiments.executor`). Its handler,
 :func:`run_command` unless the command gives its own, builds the config, makes the output folder, runs the
 module's ``run``, prints its ``format_summary`` and the paths of the files it wrote, and returns 0::
 
@@ -30,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from alpmbd.experiments import common
+from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.config_args import add_config_args, config_kwargs
 
 Outputs = Sequence[tuple[str, Sequence[str]]]
@@ -59,11 +61,13 @@ def run_command(
     outputs: Outputs = (),
     make_config: Callable[[argparse.Namespace], Any] | None = None,
     header: Callable[[Any], str] | None = None,
+    executor: bool = False,
 ) -> int:
     """The shared handler: the config (``make_config(args)``, else :func:`config_from_args`), the output folder
     (``--out`` or a new ``runs/<name>-<time>``, :func:`alpmbd.experiments.common.out_dir`), ``header(config)``
     printed first if given, then ``module.run(config, out, progress=not args.quiet)``, its ``format_summary``
-    and :func:`output_lines`; returns 0.
+    and :func:`output_lines`; returns 0. With ``executor``, ``run`` also gets ``executor=``, the
+    :class:`~alpmbd.experiments.executor.ExecutorConfig` of ``--executor``/``--address``/``--cores-per-unit``.
 
     The module's ``Config``, ``run`` and ``format_summary`` are looked up when the command runs.
 
@@ -71,11 +75,12 @@ def run_command(
       InputError: bad input (a config field, ``--out`` an existing file, or whatever ``run`` refuses).
     """
     config = make_config(args) if make_config is not None else config_from_args(module, args)
+    extra = {"executor": executor_lib.executor_from_args(args)} if executor else {}
     out = common.out_dir(args, name)
     if header is not None:
         print(header(config))
     mod = importlib.import_module(module)
-    payload = mod.run(config, out, progress=not getattr(args, "quiet", False))
+    payload = mod.run(config, out, progress=not getattr(args, "quiet", False), **extra)
     print(mod.format_summary(payload))
     if outputs:
         print(output_lines(out, outputs))
@@ -94,6 +99,7 @@ def add_command(
     header: Callable[[Any], str] | None = None,
     handler: Callable[[argparse.Namespace], int] | None = None,
     run_args: bool = True,
+    executor: bool = False,
 ) -> argparse.ArgumentParser:
     """Register the subcommand ``module.COMMAND`` of experiment module ``module`` (its ``__name__``).
 
@@ -108,6 +114,8 @@ def add_command(
       header: the text printed before the run starts, from the config.
       handler: the command's own handler in place of :func:`run_command` (it returns the exit status).
       run_args: add ``--quiet`` and ``--out``.
+      executor: the command's units may run on a cluster: add ``--executor``, ``--address`` and
+        ``--cores-per-unit`` (:mod:`alpmbd.experiments.executor`) and hand ``run`` the executor.
 
     Returns:
       The subcommand's parser.
@@ -118,11 +126,19 @@ def add_command(
     add_config_args(parser, mod.Config)
     if arguments is not None:
         arguments(parser)
+    if executor:
+        executor_lib.add_executor_args(parser)
     if run_args:
         common.add_run_args(parser, name)
     if handler is None:
         handler = functools.partial(
-            run_command, module=module, name=name, outputs=tuple(outputs), make_config=make_config, header=header
+            run_command,
+            module=module,
+            name=name,
+            outputs=tuple(outputs),
+            make_config=make_config,
+            header=header,
+            executor=executor,
         )
     parser.set_defaults(func=handler)
     return parser

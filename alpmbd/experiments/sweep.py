@@ -37,6 +37,7 @@ from alpmbd import io, provenance, validation
 from alpmbd.evaluation import pareto_plot, sweep_target, task_evaluation, track_sets
 from alpmbd.evaluation.sweep_report import _params_text, pareto_front, to_markdown  # noqa: F401
 from alpmbd.experiments import command, common, evaluate, sweep_points
+from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.config_args import config_kwargs, option
 from alpmbd.experiments.sweep_points import POINTS_BOOK, point_row  # noqa: F401  (re-exported)
 from alpmbd.tasks import registry, vehicle
@@ -230,28 +231,58 @@ def _check_resume(config: SweepConfig, out: Path) -> None:
 
 
 # -- the sweep ------------------------------------------------------------------------------------------
-def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
+def _point_evaluator(config: SweepConfig):
+    """``(evaluate(name, scheduler, revision) -> payload, sealed notice)`` of the sweep's task."""
+    if config.task == registry.VEHICLE:
+        track_list, groups = evaluate.resolve_tracks(config.tracks)
+
+        def evaluate_point(name, scheduler, revision):
+            return sweep_points.evaluate_point(config, name, scheduler, track_list, groups, revision)
+
+        return evaluate_point, track_sets.sealed_notice(groups), track_list
+    task = task_evaluation.build_task(config.task, dict(config.task_options), None)
+
+    def evaluate_task_point(name, scheduler, revision):
+        return sweep_points.evaluate_task_point(config, task, name, scheduler, revision)
+
+    return evaluate_task_point, task_evaluation.sealed_notice(task), None
+
+
+def _schedulers(config: SweepConfig) -> dict[str, Any]:
+    """``{point name: scheduler}`` of every point to evaluate: the grid's, then the policy folders'."""
+    schedulers = {
+        p.name: evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature)
+        for p in grid_points(config.grid)
+    }
+    for i, folder in enumerate(config.policies):
+        entry = sweep_points.policy_entry(config, folder, i)
+        if entry["kind"] == "policy":
+            schedulers[entry["name"]] = entry["scheduler"]
+    return schedulers
+
+
+def point_unit(config: SweepConfig, name: str, revision: dict) -> dict:
+    """One point as a unit of an executor (:mod:`alpmbd.experiments.executor`): the point's payload, built in
+    this (worker) process from the config alone, as :func:`run` builds it."""
+    evaluate_point, _, _ = _point_evaluator(config)
+    return evaluate_point(name, _schedulers(config)[name], revision)
+
+
+def run(
+    config: SweepConfig, out: Path, progress: bool = True, executor: executor_lib.ExecutorConfig = executor_lib.LOCAL
+) -> dict:
     """Evaluate every grid point not already in ``out``'s book of points and the ALP points; write the sweep's files.
 
-    Everything (tracks, policy folders, a resumed folder's settings) is checked before
-    anything is written. Returns the ``sweep.json`` payload.
+    Everything (tracks, policy folders, a resumed folder's settings, the executor) is checked
+    before anything is written. ``executor`` runs the points to evaluate here, one after another
+    (the default), or each as a unit on a Ray cluster (:func:`point_unit`); either way each point
+    is put into the book here as it finishes. Returns the ``sweep.json`` payload.
     """
     from tqdm import tqdm
 
     out = Path(out)
-    if config.task == registry.VEHICLE:
-        track_list, groups = evaluate.resolve_tracks(config.tracks)
-        sealed = track_sets.sealed_notice(groups)
-
-        def evaluate_point(name, scheduler, revision):
-            return sweep_points.evaluate_point(config, name, scheduler, track_list, groups, revision)
-    else:
-        task = task_evaluation.build_task(config.task, dict(config.task_options), None)
-        sealed = task_evaluation.sealed_notice(task)
-
-        def evaluate_point(name, scheduler, revision):
-            return sweep_points.evaluate_task_point(config, task, name, scheduler, revision)
-
+    executor_lib.check_available(executor)
+    evaluate_point, sealed, track_list = _point_evaluator(config)
     _check_resume(config, out)
     entries = [sweep_points.policy_entry(config, p, i) for i, p in enumerate(config.policies)]
     points = grid_points(config.grid)
@@ -266,18 +297,30 @@ def run(config: SweepConfig, out: Path, progress: bool = True) -> dict:
     if config.retime:
         sweep_points.retime(config, out, points, schedulers, track_list, progress)
     done: dict[str, dict] = {}
-    skipped = 0
-    with tqdm(total=len(todo), desc="sweep", disable=not progress, unit="point") as bar:
-        for name, scheduler in todo:
-            payload = sweep_points.read_point(out, name)
-            if payload is None:
-                bar.set_postfix_str(name)
-                payload = evaluate_point(name, scheduler, revision)
-                sweep_points.write_point(out, payload)
-            else:
-                skipped += 1
+    for name, _ in todo:
+        payload = sweep_points.read_point(out, name)
+        if payload is not None:
             done[name] = payload
+    skipped = len(done)
+    local = executor.kind == "local"
+    units = [
+        executor_lib.Unit(name, evaluate_point, (name, scheduler, revision))
+        if local
+        else executor_lib.Unit(name, point_unit, (config, name, revision))
+        for name, scheduler in todo
+        if name not in done
+    ]
+    with tqdm(total=len(todo), initial=skipped, desc="sweep", disable=not progress, unit="point") as bar:
+        if not local and units and config.task == registry.VEHICLE:
+            bar.write("sweep: points run side by side time their steps on a busy node; --retime re-measures them.")
+
+        def write(unit: executor_lib.Unit, payload: dict) -> None:
+            sweep_points.write_point(out, payload)
+            done[unit.name] = payload
+            bar.set_postfix_str(unit.name)
             bar.update(1)
+
+        executor_lib.run_units(units, executor, write)
 
     rows = [point_row(done[p.name], "grid") for p in points]
     alp_payloads = []
@@ -356,4 +399,5 @@ def add_subcommand(subparsers) -> None:
         outputs=(("results", ("sweep.json", "pareto.md")), ("figure", ("pareto.png",))),
         arguments=_arguments,
         make_config=_config,
+        executor=True,
     )

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import time
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,7 @@ from alpmbd.adaptive import checkpoint, policy_io, ppo
 from alpmbd.adaptive.policy import SchedulerPolicy
 from alpmbd.adaptive.spaces import SPACE_LABELS, space_kinds
 from alpmbd.experiments import common
+from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.train_config import (  # noqa: F401  (re-exported)
     RANDOM_TRACKS,
     VEHICLE_FIELDS,
@@ -218,6 +220,79 @@ def run(
     }
 
 
+def train_unit(config: dict, out: str, resume: bool, extend_steps: int | None) -> dict:
+    """One training run as a unit of an executor (:mod:`alpmbd.experiments.executor`): :func:`run` with no
+    progress bar, from the config's dict (``TrainConfig.to_dict``). The run folder ``out`` is written by the
+    worker itself as it trains (checkpoints, curve, policy), so on a multi-node cluster it must be on a
+    filesystem every node shares."""
+    return run(TrainConfig.from_dict(config), Path(out), progress=False, resume=resume, extend_steps=extend_steps)
+
+
+SEED_FOLDER = "seed{seed}"
+"""The run folder of one seed of ``train --seeds`` under ``--out``."""
+
+
+def seed_runs(parent: Path) -> dict[int, Path]:
+    """``{seed: run folder}`` of a ``train --seeds`` folder (``seed<k>/`` holding a ``config.json``), by seed."""
+    found = {}
+    for folder in Path(parent).glob("seed*"):
+        tail = folder.name[len("seed") :]
+        if tail.isdigit() and (folder / "config.json").is_file():
+            found[int(tail)] = folder
+    return dict(sorted(found.items()))
+
+
+def run_seeds(
+    config: TrainConfig,
+    parent: Path,
+    seeds: tuple[int, ...],
+    progress: bool = True,
+    executor: executor_lib.ExecutorConfig = executor_lib.LOCAL,
+    extend_steps: int | None = None,
+) -> list[dict]:
+    """Train ``config`` once per seed (``config.ppo.seed`` replaced) into ``parent/seed<k>``; each seed is a unit.
+
+    A seed folder that already holds a run is resumed, when its config is this one's for its seed (else one
+    sentence, before anything runs); a finished one returns at once. The runs are the ones ``train --seed K
+    --out parent/seed<K>`` makes, bit for bit, whichever executor runs them. Returns each seed's :func:`run`
+    payload, in the order of ``seeds``.
+    """
+    executor_lib.check_available(executor)
+    validation.check_int_at_least("seeds (count)", len(seeds), 1)
+    if len(set(seeds)) != len(seeds):
+        raise validation.InputError(f"--seeds lists a seed more than once: {list(seeds)}; give each seed once.")
+    plans = []
+    for seed in seeds:
+        validation.check_int_at_least("seed", seed, 0)
+        folder = Path(parent) / SEED_FOLDER.format(seed=seed)
+        wanted = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, seed=seed))
+        resume = (folder / "checkpoint.npz").exists()
+        if resume:
+            held = TrainConfig.from_dict(checkpoint.load_json(folder / "config.json"))
+            if extend_steps is not None:
+                held = dataclasses.replace(held, ppo=dataclasses.replace(held.ppo, iterations=wanted.ppo.iterations))
+            if held.to_dict() != wanted.to_dict():
+                raise validation.InputError(
+                    f"{folder} holds a training run with another config than this one for seed {seed}; "
+                    "use the same settings to resume or another --out."
+                )
+        plans.append((seed, folder, wanted, resume))
+    local = executor.kind == "local"
+    units = [
+        executor_lib.Unit(
+            f"seed{seed}",
+            functools.partial(run, progress=progress, resume=resume, extend_steps=extend_steps)
+            if local
+            else train_unit,
+            (wanted, folder) if local else (wanted.to_dict(), str(folder), resume, extend_steps),
+        )
+        for seed, folder, wanted, resume in plans
+    ]
+    results: dict[str, dict] = {}
+    executor_lib.run_units(units, executor, lambda unit, payload: results.__setitem__(unit.name, payload))
+    return [results[unit.name] for unit in units]
+
+
 def format_summary(payload: dict) -> str:
     """What ``alpmbd train`` prints: iterations, the first and last iterations' means, the files."""
     out = Path(payload["out"])
@@ -277,42 +352,86 @@ def _sigma_range(text: str) -> tuple[float, float]:
     return low, high
 
 
+def _seed_list(text: str) -> tuple[int, ...]:
+    """``--seeds 0,1,2`` as a tuple of ints (their range and repeats are checked by :func:`run_seeds`)."""
+    try:
+        return tuple(int(p) for p in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--seeds must be comma-separated integers, e.g. 0,1,2, got {text!r}."
+        ) from None
+
+
+def _print_runs(payloads: list[dict]) -> None:
+    print("\n".join(format_summary(p) for p in payloads))
+
+
 def _cmd(args: argparse.Namespace) -> int:
+    executor = executor_lib.executor_from_args(args)
+    if args.seeds is not None and args.seed is not None:
+        raise validation.InputError(
+            f"--seeds {','.join(map(str, args.seeds))} and --seed {args.seed} exclude each "
+            "other: give the seeds of every run in --seeds."
+        )
     if args.resume:
-        _resume_conflicts(args, TrainConfig.from_dict(checkpoint.load_json(Path(args.resume) / "config.json")))
-        payload = run(TrainConfig(), Path(args.resume), progress=not args.quiet, resume=True, extend_steps=args.steps)
+        parent = Path(args.resume)
+        found = seed_runs(parent) if not (parent / "config.json").exists() else {}
+        if found:  # a train --seeds folder: resume every seed
+            if args.seeds is not None and tuple(args.seeds) != tuple(found):
+                raise validation.InputError(
+                    f"--seeds {','.join(map(str, args.seeds))} conflicts with the runs in {parent}, which are "
+                    f"seeds {','.join(map(str, found))}."
+                )
+            config = TrainConfig.from_dict(checkpoint.load_json(next(iter(found.values())) / "config.json"))
+            _resume_conflicts(args, config)
+            if args.steps is not None:
+                config = with_total_steps(config, args.steps)
+            _print_runs(run_seeds(config, parent, tuple(found), not args.quiet, executor, args.steps))
+            return 0
+        if args.seeds is not None:
+            raise validation.InputError(f"--seeds needs a train --seeds folder to resume; {parent} is one run.")
+        _resume_conflicts(args, TrainConfig.from_dict(checkpoint.load_json(parent / "config.json")))
+        payload = run(TrainConfig(), parent, progress=not args.quiet, resume=True, extend_steps=args.steps)
+        print(format_summary(payload))
+        return 0
+    given = (
+        ("num_envs", args.envs),
+        ("num_steps", args.rollout),
+        ("seed", args.seed),
+        ("learning_rate", args.lr),
+        ("ent_coef", args.ent_coef),
+        ("gamma", args.gamma),
+        ("reward_scale", args.reward_scale),
+    )
+    ppo_fields = {k: v for k, v in given if v is not None}
+    base = TrainConfig()
+    options = dict(registry.parse_option(o) for o in args.task_options or ())
+    config = TrainConfig(
+        task=args.task or base.task,
+        task_options=tuple(options.items()),
+        imports=tuple(args.imports or ()),
+        scheduler=args.scheduler or base.scheduler,
+        track=args.track or base.track,
+        observation=args.observation or base.observation,
+        train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
+        w_T=base.w_T if args.w_T is None else args.w_T,
+        sigma_init=base.sigma_init if args.sigma_init is None else args.sigma_init,
+        sigma_low=base.sigma_low if args.sigma_range is None else args.sigma_range[0],
+        sigma_high=base.sigma_high if args.sigma_range is None else args.sigma_range[1],
+        temperature=base.temperature if args.temperature is None else args.temperature,
+        ppo=dataclasses.replace(base.ppo, **ppo_fields),
+    )
+    if args.steps is not None:
+        config = with_total_steps(config, args.steps)
+    out = common.out_dir(args, f"train-{config.scheduler}")
+    if args.seeds is not None:
+        _print_runs(run_seeds(config, out, tuple(args.seeds), not args.quiet, executor))
     else:
-        given = (
-            ("num_envs", args.envs),
-            ("num_steps", args.rollout),
-            ("seed", args.seed),
-            ("learning_rate", args.lr),
-            ("ent_coef", args.ent_coef),
-            ("gamma", args.gamma),
-            ("reward_scale", args.reward_scale),
-        )
-        ppo_fields = {k: v for k, v in given if v is not None}
-        base = TrainConfig()
-        options = dict(registry.parse_option(o) for o in args.task_options or ())
-        config = TrainConfig(
-            task=args.task or base.task,
-            task_options=tuple(options.items()),
-            imports=tuple(args.imports or ()),
-            scheduler=args.scheduler or base.scheduler,
-            track=args.track or base.track,
-            observation=args.observation or base.observation,
-            train_tracks=base.train_tracks if args.train_tracks is None else args.train_tracks,
-            w_T=base.w_T if args.w_T is None else args.w_T,
-            sigma_init=base.sigma_init if args.sigma_init is None else args.sigma_init,
-            sigma_low=base.sigma_low if args.sigma_range is None else args.sigma_range[0],
-            sigma_high=base.sigma_high if args.sigma_range is None else args.sigma_range[1],
-            temperature=base.temperature if args.temperature is None else args.temperature,
-            ppo=dataclasses.replace(base.ppo, **ppo_fields),
-        )
-        if args.steps is not None:
-            config = with_total_steps(config, args.steps)
-        payload = run(config, common.out_dir(args, f"train-{config.scheduler}"), progress=not args.quiet)
-    print(format_summary(payload))
+        if executor.kind != "local":
+            raise validation.InputError(
+                "--executor ray runs the seeds of --seeds as units; one run (--seed) runs here."
+            )
+        print(format_summary(run(config, out, progress=not args.quiet)))
     return 0
 
 
@@ -363,6 +482,13 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--envs", type=int, default=None, help="parallel environments >= 1 [8]")
     p.add_argument("--rollout", type=int, default=None, help="steps per environment per iteration >= 1 [64]")
     p.add_argument("--seed", type=int, default=None, help="seed [0]")
+    p.add_argument(
+        "--seeds",
+        type=_seed_list,
+        default=None,
+        metavar="K,...",
+        help="one run per seed, into --out/seed<K> (each a unit of --executor; rerun or --resume --out to resume)",
+    )
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate > 0 [3e-3]")
     p.add_argument("--ent-coef", dest="ent_coef", type=float, default=None, help="entropy bonus weight >= 0 [0.003]")
     p.add_argument("--gamma", type=float, default=None, help="discount in (0, 1] [0.9]")
@@ -374,6 +500,7 @@ def add_subcommand(subparsers) -> None:
         help="rewards times this before GAE, > 0: the critic's scale (the actor's advantages are normalized) [1.0]",
     )
     p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
+    executor_lib.add_executor_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default=None, metavar="DIR", help="run folder [runs/train-<scheduler>-<time>]")
     p.set_defaults(func=_cmd)

@@ -4,8 +4,9 @@ Every ``(task, method, seed)`` *cell* optimizes ``H`` actions from the seed's re
 with the same budget ``(N, T, H)`` for every method, and is written to its own JSON file
 (atomically: temporary file, then rename). A sweep skips the cells already on disk, so an
 interrupted sweep resumes where it stopped and cells can run in separate processes
-(``--tasks``/``--methods``/``--seeds`` into one ``--out``); a corrupt or stale cell file is
-run again. The table is then assembled from the cell files:
+(``--tasks``/``--methods``/``--seeds`` into one ``--out``), or as the units of a Ray cluster
+(``--executor ray``, :mod:`alpmbd.experiments.executor`: each cell solved by a worker, written
+here as it finishes); a corrupt or stale cell file is run again. The table is then assembled from the cell files:
 
 * ``table1.md`` / ``table1.json``: mean +- std (over seeds) of the per-step reward of the
   final action sequence, best method per row in bold, solve and compile seconds per cell,
@@ -43,6 +44,7 @@ from alpmbd import methods as methods_lib
 from alpmbd import validation
 from alpmbd.devices import host_device_flags, prepare_devices
 from alpmbd.experiments import common, method_args
+from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.table1.cells import RESULT_FORMAT, cell_key, cell_path, read_cell, scan_cells, write_cell
 from alpmbd.experiments.table1.config import (
     BUDGETS,
@@ -156,10 +158,13 @@ def _cmd(args: argparse.Namespace) -> int:
         params=params,
         imports=tuple(args.imports or ()),
     )
+    executor = executor_lib.executor_from_args(args)
     out = common.out_dir(args, COMMAND)  # an --out that is an existing file: one sentence, nothing done
     prepare_devices(devices)  # after the checks, so bad input leaves XLA_FLAGS alone
     records = None if args.records is None else Path(args.records)
-    payload = run(config, out, progress=not args.quiet, records=records, report_only=args.report_only)
+    payload = run(
+        config, out, progress=not args.quiet, records=records, report_only=args.report_only, executor=executor
+    )
     print(format_summary(payload))
     if payload.get("cells_rerun_stale_format"):
         print(f"stale:   {len(payload['cells_rerun_stale_format'])} cells of another result format run again")
@@ -248,5 +253,6 @@ def add_subcommand(subparsers) -> None:
         "written as cells finish, and cells found there are not run again [none]",
     )
     common.add_import_arg(p, "outside methods call register_method")
+    executor_lib.add_executor_args(p)
     common.add_run_args(p, COMMAND)
     p.set_defaults(func=_cmd)

@@ -191,6 +191,26 @@ class Runner:
         }
 
 
+_UNIT_RUNNERS: dict = {}
+"""This process's :class:`Runner` per ``(devices, fast_compile, threads)``, built by the first unit that needs it."""
+
+
+def run_cell_unit(config: Table1Config, task_name: str, method_name: str, seed: int) -> dict:
+    """One cell as a unit of an executor (:mod:`alpmbd.experiments.executor`): :meth:`Runner.run_cell` on this
+    process's own runner, so a worker compiles each solver once for all the cells it is given.
+
+    The mujoco backend's threads are ``config.threads``, else the cores the unit declared.
+    """
+    from alpmbd.experiments import executor
+    from alpmbd.tasks import brax_tasks
+
+    threads = config.threads if config.threads is not None else executor.unit_cores()
+    key = (config.devices, config.fast_compile, threads)
+    if key not in _UNIT_RUNNERS:
+        _UNIT_RUNNERS[key] = Runner(brax_tasks.sample_mesh(config.devices), config.fast_compile, threads=threads)
+    return _UNIT_RUNNERS[key].run_cell(config, task_name, method_name, seed)
+
+
 def history_record(hist) -> dict:
     """A solve's per-level history as JSON: level, proposal std, best and mean finite sample reward.
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from alpmbd import io, provenance, validation
 from alpmbd.experiments import common
+from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.table1 import cells as cells_lib
 from alpmbd.experiments.table1.config import Table1Config
 from alpmbd.experiments.table1.figures import plot_convergence, render_cells
@@ -28,7 +29,7 @@ from alpmbd.experiments.table1.report import (
     method_labels,
     task_labels,
 )
-from alpmbd.experiments.table1.runner import Runner
+from alpmbd.experiments.table1.runner import Runner, run_cell_unit
 
 
 def run(
@@ -38,6 +39,7 @@ def run(
     runner: Runner | None = None,
     records: Path | None = None,
     report_only: bool = False,
+    executor: executor_lib.ExecutorConfig = executor_lib.LOCAL,
 ) -> dict:
     """Run (or resume) the sweep into ``out`` and write the table; returns the ``table1.json`` payload.
 
@@ -54,6 +56,10 @@ def run(
       report_only: run no cell: write the table of the cells already in ``out`` and
         ``records``; a cell not there is shown as missing (``n/a``, or ``k/K seeds``), never
         estimated. The payload's ``cells_missing`` lists them either way.
+      executor: where the cells run (:mod:`alpmbd.experiments.executor`): in this process on
+        ``runner`` (the default), or each cell a unit on a Ray cluster, solved by the worker's own
+        runner (:func:`~alpmbd.experiments.table1.runner.run_cell_unit`). Either way every cell is
+        written here as it finishes, through the same atomic writes.
 
     With ``config.render``, the payload's ``render`` holds the renders' ``format``, their
     OpenGL backend ``gl_backend`` (``egl``, ``osmesa``, ...; None when no GIF was asked for
@@ -68,6 +74,7 @@ def run(
 
     from alpmbd.tasks import brax_tasks
 
+    executor_lib.check_available(executor)
     out = Path(out)
     start = time.perf_counter()
     if runner is None:
@@ -91,16 +98,27 @@ def run(
                 f"table1: {len(stale)} cell(s) in {out / 'cells'} have another result format than "
                 f"{cells_lib.RESULT_FORMAT} (older code); running them again."
             )
-        for task_name, m, s in [] if report_only else todo:
-            bar.set_description(f"table1 {task_name}/{m}/seed{s}")
-            rec = runner.run_cell(config, task_name, m, s)
+
+        def write(unit: executor_lib.Unit, rec: dict) -> None:
             cells_lib.write_cell(out, rec)
             if records is not None:
                 cells_lib.write_compact(records, rec)
-            cells[(task_name, m, s)] = rec
+            key = rec["key"]
+            cells[(key["task"], key["method"], key["seed"])] = rec
             score = "non-finite" if rec["score"] is None else f"{rec['score']:.3f}"
-            bar.set_postfix_str(f"score {score}, {rec['solve_s']:.1f} s")
+            bar.set_postfix_str(f"{unit.name}: score {score}, {rec['solve_s']:.1f} s")
             bar.update(1)
+
+        local = executor.kind == "local"
+        units = [
+            executor_lib.Unit(
+                cells_lib.cell_name(task_name, m, s),
+                runner.run_cell if local else run_cell_unit,
+                (config, task_name, m, s),
+            )
+            for task_name, m, s in ([] if report_only else todo)
+        ]
+        executor_lib.run_units(units, executor, write)
 
     files = {
         "table_md": str(out / "table1.md"),
@@ -128,6 +146,7 @@ def run(
         "cells_rerun_unreadable": unreadable,
         "cells_rerun_stale_format": stale,
         "result_format": cells_lib.RESULT_FORMAT,
+        "executor": executor.describe(),
         "sweep_wall_s": time.perf_counter() - start,
     }
     payload = {
