@@ -18,6 +18,9 @@ Prints one JSON object with
 
     python benchmarks/train.py [--iterations 6] [--repeats 200] [--no-evaluate]
 
+* side by side (first): PPO environment steps per second of this tree against an older commit's
+  (``--baseline``, default the speed work's starting point), interleaved processes (:mod:`side_by_side`).
+
 (``--iterations`` is per track setting; the two settings alternate, so drift hits both.)
 """
 
@@ -33,6 +36,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+import side_by_side  # noqa: E402
 from common import median_ms, time_iterations  # noqa: E402
 
 from alpmbd import mpc  # noqa: E402
@@ -56,7 +60,14 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=6, help="timed PPO iterations (after 1 compile call)")
     parser.add_argument("--repeats", type=int, default=200, help="timed control steps")
     parser.add_argument("--no-evaluate", action="store_true", help="skip timing the validation-set evaluation")
+    parser.add_argument(
+        "--baseline", default=side_by_side.BASELINE, help="older commit timed side by side ('none': skip)"
+    )
+    parser.add_argument("--baseline-rounds", type=int, default=3, help="interleaved rounds of the side-by-side")
     args = parser.parse_args()
+    side = None
+    if args.baseline != "none":  # first, while nothing of this process runs beside the children
+        side = side_by_side.compare("ppo", args.baseline, args.baseline_rounds, ["--iterations", "4"])
 
     config = ts.TrainConfig()
     settings = {"random": config, "s": dataclasses.replace(config, track="s")}
@@ -104,6 +115,7 @@ def main() -> None:
         json.dumps(
             {
                 "device": str(jax.devices()[0]),
+                "side_by_side": side,
                 "ppo": {
                     "num_envs": config.ppo.num_envs,
                     "num_steps": config.ppo.num_steps,

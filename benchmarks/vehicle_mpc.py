@@ -15,7 +15,9 @@ Prints one JSON object with
 * where the time goes: the reward (rollout + scoring) and the noise of one level (each
   source and key implementation), each timed alone inside a compiled loop;
 * solution quality: the mean episode reward on the S track for both noise sources;
-* peak resident memory of the process.
+* peak resident memory of the process;
+* side by side (first): the public control step of this tree against an older commit's (``--baseline``,
+  default the speed work's starting point), interleaved processes (:mod:`side_by_side`), and the ratio.
 
     python benchmarks/vehicle_mpc.py [--repeats 200] [--episodes 5]
 """
@@ -34,6 +36,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+import side_by_side  # noqa: E402
 from common import linear_fit, median_ms  # noqa: E402
 
 from alpmbd import methods, mpc, noise  # noqa: E402
@@ -165,7 +168,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument(
+        "--baseline", default=side_by_side.BASELINE, help="older commit timed side by side ('none': skip)"
+    )
+    parser.add_argument("--baseline-rounds", type=int, default=5, help="interleaved rounds of the side-by-side")
     args = parser.parse_args()
+    side = None
+    if args.baseline != "none":  # first, while nothing of this process runs beside the children
+        side = side_by_side.compare("control-step", args.baseline, args.baseline_rounds, ["--repeats", "200"])
 
     task = vehicle.make_task("s")
     lp_counter = methods.lp_mbd(1.8, num_samples=N)
@@ -214,6 +224,7 @@ def main() -> None:
         json.dumps(
             {
                 "benchmark": "vehicle_mpc",
+                "side_by_side": side,
                 "problem": {"method": "lp", "T": 17, "sigma_max": 1.8, "N": N, "H": H, "track": "s"},
                 "control_step_ms": {
                     "counter_noise": counter,

@@ -225,6 +225,29 @@ def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(tmp_path):
         ts.train(config, tmp_path / "full", progress=False)
 
 
+def test_sequential_env_solves_give_the_vmapped_iteration_to_float32_rounding_and_old_configs_keep_vmap():
+    # each environment's solve runs for its own T instead of the batch's largest: the same episodes and
+    # updates, to float32 rounding (a vmapped solve's batched kernels add in another order; measured: the
+    # poses 5e-7 m apart, the warm-start plans 8e-6, the parameters 1.2e-7, the sampled actions equal)
+    T_spread = ppo.PPOConfig(num_envs=3, num_steps=4, iterations=1, minibatches=2, epochs=1)
+    states = {}
+    for mode in ppo.ENV_SOLVES:
+        config = _tiny_train_config(ppo=dataclasses.replace(T_spread, env_solves=mode))
+        env, policy = config.build()
+        state, metrics = jax.jit(ppo.make_iteration(env, policy, config.ppo))(ppo.init_state(env, policy, config.ppo))
+        states[mode] = (state, metrics)
+    (a, ma), (b, mb) = states["sequential"], states["vmap"]
+    assert (float(ma.T), int(ma.episodes)) == (float(mb.T), int(mb.episodes))  # the same actions and episodes
+    for u, v in zip(jax.tree_util.tree_leaves((a, ma)), jax.tree_util.tree_leaves((b, mb)), strict=True):
+        np.testing.assert_allclose(np.asarray(u, float), np.asarray(v, float), rtol=1e-5, atol=1e-5)
+    assert ppo.PPOConfig().env_solves == "sequential"
+    old = _tiny_train_config().to_dict()
+    del old["ppo"]["env_solves"]  # a config.json written before the field
+    assert ts.TrainConfig.from_dict(old).ppo.env_solves == "vmap"
+    with pytest.raises(InputError, match="env_solves must be one of sequential, vmap; got 'pmap'."):
+        ppo.PPOConfig(env_solves="pmap")
+
+
 def test_resume_from_a_bad_checkpoint_fails_and_overwrites_nothing(tmp_path):
     config = _tiny_train_config(ppo=ppo.PPOConfig(num_envs=2, num_steps=8, iterations=1, minibatches=2, epochs=1))
     ts.train(config, tmp_path / "r", progress=False)
@@ -349,11 +372,15 @@ def test_train_run_is_the_training_command_and_its_options(tmp_path):
         "envs": None,
         "rollout": None,
         "seed": None,
+        "seeds": None,
         "lr": None,
         "ent_coef": None,
         "gamma": None,
         "reward_scale": None,
         "resume": None,
+        "executor": "local",
+        "address": None,
+        "cores_per_unit": 1,
         "quiet": False,
         "out": None,
     }

@@ -32,12 +32,16 @@ from alpmbd.adaptive.policy import SchedulerPolicy
 Array = jax.Array
 
 
+ENV_SOLVES = ("sequential", "vmap")
+"""Values of :attr:`PPOConfig.env_solves`."""
+
+
 @dataclasses.dataclass(frozen=True)
 class PPOConfig:
     """PPO hyperparameters.
 
     Attributes:
-      num_envs: environments run side by side (vmap), >= 1.
+      num_envs: environments stepped together (their solves: ``env_solves``), >= 1.
       num_steps: steps per environment per iteration, >= 1.
       iterations: training iterations, >= 1.
       epochs: passes over each iteration's data, >= 1.
@@ -53,6 +57,11 @@ class PPOConfig:
         the actor's objective does not change; the critic's targets and gradients shrink with it, so
         that rare large penalties (a collision's ``w_col``) do not fill the shared gradient clip.
       seed: seed of parameters, environments and actions.
+      env_solves: how one step's MPC solves of the ``num_envs`` environments run: ``"sequential"``
+        (``lax.map``: one after another, each for its own ``T``) or ``"vmap"`` (side by side under
+        ``vmap``, every one for the batch's largest ``T``, the rest masked). The scheduler picks ``T``
+        per environment, so ``sequential`` is the faster on a CPU (``benchmarks/train.py``); the
+        environments' numbers agree to float32 rounding. Configs written before the field ran ``vmap``.
     """
 
     num_envs: int = 8
@@ -69,6 +78,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     reward_scale: float = 1.0
     seed: int = 0
+    env_solves: str = "sequential"
 
     def __post_init__(self) -> None:
         for name in ("num_envs", "num_steps", "iterations", "epochs", "minibatches"):
@@ -84,6 +94,7 @@ class PPOConfig:
         validation.check_positive("clip_eps", self.clip_eps)
         validation.check_positive("max_grad_norm", self.max_grad_norm)
         validation.check_positive("reward_scale", self.reward_scale)
+        validation.check_choice("env_solves", self.env_solves, ENV_SOLVES)
         if not (self.ent_coef >= 0 and self.vf_coef >= 0):
             raise validation.InputError(f"ent_coef and vf_coef must be >= 0, got {self.ent_coef}, {self.vf_coef}.")
 
@@ -214,7 +225,10 @@ def make_iteration(env: SchedulerEnv, policy: SchedulerPolicy, config: PPOConfig
         action = dist_lib.sample(k_act, d)
         logp = dist_lib.log_prob(d, action)
         value = policy.value(params, obs, critic_in)
-        env_state, tr = jax.vmap(env.step)(env_state, action)
+        if config.env_solves == "vmap":
+            env_state, tr = jax.vmap(env.step)(env_state, action)
+        else:
+            env_state, tr = jax.lax.map(lambda pair: env.step(*pair), (env_state, action))
         return (params, env_state, key), (obs, critic_in, action, logp, value, tr)
 
     def update_minibatch(carry, batch):

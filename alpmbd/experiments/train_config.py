@@ -189,7 +189,7 @@ class TrainConfig:
         payload = dict(payload)
         payload.setdefault("sigma_param", "clip")  # configs written before the squash existed clipped
         try:
-            ppo_cfg = ppo.PPOConfig(**payload.pop("ppo", {}))
+            ppo_cfg = ppo.PPOConfig(**{"env_solves": "vmap"} | payload.pop("ppo", {}))  # older configs: vmap
             if "hidden" in payload:
                 payload["hidden"] = tuple(payload["hidden"])
             payload["task_options"] = tuple(dict(payload.get("task_options", {})).items())
