@@ -42,9 +42,12 @@ class Method:
     config: SamplerConfig
 
 
-def vp_mbd(beta0: float = schedules.DEFAULT_BETA0, beta1: float = schedules.DEFAULT_BETA1, **config: Any) -> Method:
-    """VP-MBD: variance-preserving schedule, normalized-softmax weighting by default."""
-    return Method("vp", schedules.make_schedule("vp", beta0=beta0, beta1=beta1), SamplerConfig(**config))
+def vp_mbd(
+    beta0: float = schedules.DEFAULT_BETA0, beta1: float = schedules.DEFAULT_BETA1, std: str = "paper", **config: Any
+) -> Method:
+    """VP-MBD: variance-preserving schedule, normalized-softmax weighting by default; ``std`` is the proposal
+    std's form (:attr:`~alpmbd.schedules.VPSchedule.std`: ``"paper"`` or the MBD code's ``"reference"``)."""
+    return Method("vp", schedules.make_schedule("vp", beta0=beta0, beta1=beta1, std=std), SamplerConfig(**config))
 
 
 def lp_mbd(sigma_max: float = schedules.DEFAULT_SIGMA_MAX, **config: Any) -> Method:
@@ -61,6 +64,25 @@ def cem(sigma: float = DEFAULT_BASELINE_SIGMA, elite_fraction: float = DEFAULT_E
     """CEM: initial std ``sigma``, mean of the top ``elite_fraction`` samples, std from the elites."""
     config = {"weighting": "elite", "adapt_std": True, "elite_fraction": elite_fraction, **config}
     return Method("cem", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
+
+
+REFERENCE_SIGMA = 1.0
+"""The fixed proposal std of the MBD reference code's MPPI and CEM (``mbd/planners/path_integral.py``)."""
+REFERENCE_ELITES = 10
+"""How many samples the MBD reference code's CEM averages, whatever ``N``."""
+
+
+def mppi_ref(sigma: float = REFERENCE_SIGMA, **config: Any) -> Method:
+    """MPPI as the MBD reference code runs it: a fixed std ``sigma`` (1.0) at every level and the softmax of the
+    standardized rewards (the normalized weighting), the same loop and budget as MBD."""
+    return Method("mppi-ref", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
+
+
+def cem_ref(sigma: float = REFERENCE_SIGMA, **config: Any) -> Method:
+    """CEM as the MBD reference code runs it: a fixed std ``sigma`` (1.0), never updated, and the plain mean of
+    the top :data:`REFERENCE_ELITES` samples (not a fraction of ``N``)."""
+    config = {"weighting": "elite", "adapt_std": False, "elite_count": REFERENCE_ELITES, **config}
+    return Method("cem-ref", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +104,8 @@ class MethodSpec:
       factory: ``factory(**params, **sampler_config) -> Method``.
       colour: matplotlib colour of the method in every figure.
       params: the method's own parameters (keywords of ``factory``) with their defaults.
+      default_column: a column of Table I when ``--methods`` names none (the MBD reference baselines
+        are not: they are run when named).
     """
 
     name: str
@@ -89,6 +113,7 @@ class MethodSpec:
     factory: Callable[..., Method]
     colour: str
     params: tuple[MethodParam, ...] = ()
+    default_column: bool = True
 
     def defaults(self) -> dict[str, float]:
         """``{parameter: default}`` of the method's own parameters."""
@@ -114,8 +139,8 @@ METHOD_SPECS: dict[str, MethodSpec] = {}
 
 def register_method(spec: MethodSpec) -> MethodSpec:
     """Add ``spec`` to :data:`METHOD_SPECS` (replacing a spec of the same name); returns it."""
-    if not spec.name or not spec.name.replace("_", "").isalnum():
-        raise validation.InputError(f"method name must be letters, digits or '_', got {spec.name!r}.")
+    if not spec.name or not spec.name.replace("_", "").replace("-", "").isalnum():
+        raise validation.InputError(f"method name must be letters, digits, '_' or '-', got {spec.name!r}.")
     METHOD_SPECS[spec.name] = spec
     return spec
 
@@ -128,6 +153,11 @@ def unregister_method(name: str) -> None:
 def method_names() -> tuple[str, ...]:
     """Registered method names, in display order."""
     return tuple(METHOD_SPECS)
+
+
+def default_methods() -> tuple[str, ...]:
+    """The registered methods that are Table I's columns by default (:attr:`MethodSpec.default_column`)."""
+    return tuple(name for name, spec in METHOD_SPECS.items() if spec.default_column)
 
 
 def get_spec(name: str) -> MethodSpec:
@@ -176,6 +206,14 @@ register_method(
     MethodSpec(
         "lp", "LP-MBD", lp_mbd, "tab:red", (MethodParam("sigma_max", schedules.DEFAULT_SIGMA_MAX, "LP top std > 0"),)
     )
+)
+
+_REFERENCE_SIGMA = MethodParam("sigma", REFERENCE_SIGMA, "constant proposal std > 0")
+register_method(
+    MethodSpec("mppi-ref", "MPPI (MBD reference)", mppi_ref, "tab:brown", (_REFERENCE_SIGMA,), default_column=False)
+)
+register_method(
+    MethodSpec("cem-ref", "CEM (MBD reference)", cem_ref, "tab:olive", (_REFERENCE_SIGMA,), default_column=False)
 )
 
 METHODS = method_names()

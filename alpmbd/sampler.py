@@ -51,6 +51,8 @@ class SamplerConfig:
       weighting: ``"normalized"`` (MBD reference: softmax of standardized rewards),
         ``"raw"`` (``exp(R / lambda)``) or ``"elite"`` (CEM: mean of the top-k).
       elite_fraction: fraction of samples kept as elites by ``"elite"``, in (0, 1].
+      elite_count: a fixed number of elites instead (``1 .. num_samples``; 0: by ``elite_fraction``), as the
+        MBD reference's CEM keeps its top 10 whatever ``N``.
       adapt_std: CEM's std update: the next level's proposal std is the (per element)
         std of the weighted samples instead of the schedule's.
       min_std: floor of the adapted std (``adapt_std`` only), >= 0.
@@ -69,6 +71,7 @@ class SamplerConfig:
     temperature: float = 0.1
     weighting: str = "normalized"
     elite_fraction: float = 0.1
+    elite_count: int = 0
     adapt_std: bool = False
     min_std: float = 0.01
     low: float = -1.0
@@ -81,6 +84,11 @@ class SamplerConfig:
         validation.check_positive("temperature", self.temperature)
         validation.check_choice("weighting", self.weighting, tuple(weighting.WEIGHTINGS))
         validation.check_half_open_interval("elite_fraction", self.elite_fraction, 0.0, 1.0)
+        validation.check_int_at_least("elite_count", self.elite_count, 0)
+        if self.elite_count > self.num_samples:
+            raise validation.InputError(
+                f"elite_count must be at most num_samples = {self.num_samples}, got {self.elite_count}."
+            )
         if not self.min_std >= 0:
             raise validation.InputError(f"min_std must be >= 0, got {self.min_std!r}.")
         validation.check_bounds("bounds", self.low, self.high)
@@ -89,7 +97,9 @@ class SamplerConfig:
 
     @property
     def num_elites(self) -> int:
-        """``k`` of the elite weighting: ``max(1, round(elite_fraction * N))``."""
+        """``k`` of the elite weighting: ``elite_count`` if set, else ``max(1, round(elite_fraction * N))``."""
+        if self.elite_count:
+            return self.elite_count
         return max(1, int(round(self.elite_fraction * self.num_samples)))
 
 

@@ -16,7 +16,8 @@ separately as a traced integer. Each schedule offers two views of the same numbe
 Conventions (the paper's numbers are tests):
 
 * VP ``(beta0, beta1, T)``: ``beta = linspace(beta0, beta1, T)``, ``alphabar = cumprod(1 - beta)``,
-  ``sigma_i = sqrt((1 - alphabar_i) / alphabar_i)``.
+  ``sigma_i = sqrt((1 - alphabar_i) / alphabar_i)`` (the paper's Eq. 7; ``std="reference"``: the MBD
+  reference code's ``sqrt(1 - alphabar_i)``).
 * LP ``(sigma_max, T)``: ``t_max = sigma_max / (1 + sigma_max)``, ``t_i = t_max * i / (T - 1)``,
   ``sigma_i = t_i / (1 - t_i)``; hence ``sigma_{T-1} = sigma_max`` for every ``T``.
 * Constant ``sigma``: the same std at every level (MPPI and CEM baselines).
@@ -25,6 +26,7 @@ Conventions (the paper's numbers are tests):
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import jax
@@ -49,12 +51,16 @@ VP_NEG_LOG_ALPHABAR_LIMIT = float(np.log(np.finfo(np.float32).max))
 ``sqrt(expm1(-log alphabar))``, which the sampler computes in float32, overflows."""
 
 
-def _pytree(cls):
-    fields = [f.name for f in dataclasses.fields(cls)]
-    return jax.tree_util.register_dataclass(cls, data_fields=fields, meta_fields=[])
+def _pytree(cls, static: tuple[str, ...] = ()):
+    fields = [f.name for f in dataclasses.fields(cls) if f.name not in static]
+    return jax.tree_util.register_dataclass(cls, data_fields=fields, meta_fields=list(static))
 
 
-@_pytree
+VP_STDS = ("paper", "reference")
+"""The two VP proposal stds (:attr:`VPSchedule.std`): the paper's Eq. 7 and the MBD reference code's."""
+
+
+@functools.partial(_pytree, static=("std",))
 @dataclasses.dataclass(frozen=True)
 class VPSchedule:
     """Variance-preserving schedule of MBD: linear ``beta`` from ``beta0`` to ``beta1``.
@@ -62,17 +68,23 @@ class VPSchedule:
     Attributes:
       beta0: first beta, in (0, 1). Scalar (traced under jit).
       beta1: last beta, in (0, 1). Scalar (traced under jit).
+      std: the proposal std at level ``i`` (static: another value compiles once more):
+        ``"paper"``, the paper's Eq. 7, ``sqrt((1 - alphabar_i) / alphabar_i)``; or ``"reference"``,
+        what the MBD reference code samples with, ``sqrt(1 - alphabar_i)`` (0.63 against 0.81 at the
+        top level of ``T = 100`` with the default betas).
     """
 
     beta0: ArrayLike = DEFAULT_BETA0
     beta1: ArrayLike = DEFAULT_BETA1
+    std: str = "paper"
 
     name = "vp"
 
     def validate(self) -> None:
-        """Raise :class:`~alpmbd.validation.InputError` for betas outside (0, 1)."""
+        """Raise :class:`~alpmbd.validation.InputError` for betas outside (0, 1) or an unknown ``std``."""
         validation.check_open_interval("beta0", self.beta0, 0.0, 1.0)
         validation.check_open_interval("beta1", self.beta1, 0.0, 1.0)
+        validation.check_choice("vp std", self.std, VP_STDS)
 
     def _beta(self, k: ArrayLike, T: ArrayLike) -> Array:
         k = jnp.asarray(k, jnp.float32)
@@ -85,7 +97,7 @@ class VPSchedule:
         self.validate()
         beta = np.linspace(float(self.beta0), float(self.beta1), int(T))
         log_abar = np.cumsum(np.log1p(-beta))
-        return np.sqrt(np.expm1(-log_abar))
+        return np.sqrt(-np.expm1(log_abar)) if self.std == "reference" else np.sqrt(np.expm1(-log_abar))
 
     def start(self, T: ArrayLike) -> Array:
         """Loop state at the top level ``T-1``: ``log(alphabar_{T-1})``, a scalar."""
@@ -94,7 +106,7 @@ class VPSchedule:
 
     def step(self, state: Array, level: ArrayLike, T: ArrayLike) -> tuple[Array, Array]:
         """Std at ``level`` and the state for ``level - 1`` (levels are visited downwards)."""
-        sigma = jnp.sqrt(jnp.expm1(-state))
+        sigma = jnp.sqrt(-jnp.expm1(state)) if self.std == "reference" else jnp.sqrt(jnp.expm1(-state))
         return sigma, state - jnp.log1p(-self._beta(level, T))
 
 
@@ -209,17 +221,18 @@ def _vp_neg_log_alphabar(beta0: float, beta1: float, T: int) -> float:
 def check_float32(schedule: Schedule, T: Any) -> None:
     """Raise :class:`~alpmbd.validation.InputError` when ``schedule``'s std overflows float32 at some level of ``T``.
 
-    Only the VP schedule's top std depends on ``T``: ``sqrt(expm1(-log alphabar_{T-1}))``
+    Only the VP schedule's top std depends on ``T``: the paper's ``sqrt(expm1(-log alphabar_{T-1}))``
     is finite in float32 while ``-log(alphabar_{T-1}) <= 88.72``
-    (:data:`VP_NEG_LOG_ALPHABAR_LIMIT`). LP's top std is ``sigma_max`` (bounded by
+    (:data:`VP_NEG_LOG_ALPHABAR_LIMIT`); the reference form ``sqrt(1 - alphabar)`` is below 1 always.
+    LP's top std is ``sigma_max`` (bounded by
     :meth:`LPSchedule.validate`), the constant one is ``sigma``. Skipped for traced values.
     Checks the parameters (``validate``) and ``T >= 2`` first.
     """
     validation.check_int_at_least("T", T, 2)
     schedule.validate()
-    if not isinstance(schedule, VPSchedule) or not all(
-        validation.is_concrete(v) for v in (schedule.beta0, schedule.beta1, T)
-    ):
+    if not isinstance(schedule, VPSchedule) or schedule.std == "reference":
+        return
+    if not all(validation.is_concrete(v) for v in (schedule.beta0, schedule.beta1, T)):
         return
     beta0, beta1 = np.asarray(schedule.beta0, float), np.asarray(schedule.beta1, float)
     if beta0.size != 1 or beta1.size != 1:

@@ -1,4 +1,5 @@
-"""Your own reward, optimized with :class:`alpmbd.Solver` (LP-MBD and the other registered methods).
+"""Your own reward, optimized with :class:`alpmbd.Solver` (LP-MBD and the other registered methods; the MBD
+reference code's baselines, ``mppi-ref`` and ``cem-ref``, are left out, as from Table I's default columns).
 
 A 2-D point moves for ``H`` steps with velocity controls ``u_h`` in ``[-1, 1]^2``
 (``x_{h+1} = x_h + dt u_h``) from the origin; the reward asks it to end at a goal,
@@ -48,7 +49,7 @@ def main(argv: list[str] | None = None) -> dict:
     start_reward = float(reward(start[None])[0])
     print(f"start (stand still): reward {start_reward:.3f}")
     results = {"start": start_reward}
-    for name in alpmbd.methods.method_names():
+    for name in alpmbd.methods.default_methods():
         spec = alpmbd.methods.get_spec(name)
         method = spec.build(num_samples=args.samples, temperature=0.1)
         solver = alpmbd.Solver(reward, method.config)  # compiles once per method

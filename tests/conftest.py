@@ -30,14 +30,23 @@ def flat_method():
         methods_lib.unregister_method("flat")
 
 
+FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
+"""XLA's older CPU emitters: about a third less compile time (what ``table1`` compiles with); the tests are
+mostly compiles of tiny programs."""
+
+
 def pytest_configure(config):
-    """One JAX compilation cache for the whole test session, shared by the xdist workers.
+    """XLA's faster-compiling CPU emitters, and one JAX compilation cache for the whole test session, shared by
+    the xdist workers.
 
     Many tests compile the same programs (the same tiny training run, episode or Brax solve under
     another test's name); with the cache each is compiled once per session. The folder is new for each
     session (the workers inherit its path from the controller) and removed at the end, so a run never
     reads what an earlier run compiled.
     """
+    flags = os.environ.get("XLA_FLAGS", "")
+    if FAST_COMPILE not in flags:  # before any backend starts; the xdist workers inherit it
+        os.environ["XLA_FLAGS"] = f"{flags} {FAST_COMPILE}".strip()
     if "ALPMBD_TEST_JAX_CACHE" not in os.environ:
         os.environ["ALPMBD_TEST_JAX_CACHE"] = tempfile.mkdtemp(prefix="alpmbd-jax-cache-")
         config._alpmbd_owns_jax_cache = True

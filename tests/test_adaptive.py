@@ -225,21 +225,24 @@ def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(tmp_path):
         ts.train(config, tmp_path / "full", progress=False)
 
 
-def test_sequential_env_solves_give_the_vmapped_iteration_to_float32_rounding_and_old_configs_keep_vmap():
-    # each environment's solve runs for its own T instead of the batch's largest: the same episodes and
-    # updates, to float32 rounding (a vmapped solve's batched kernels add in another order; measured: the
-    # poses 5e-7 m apart, the warm-start plans 8e-6, the parameters 1.2e-7, the sampled actions equal)
-    T_spread = ppo.PPOConfig(num_envs=3, num_steps=4, iterations=1, minibatches=2, epochs=1)
-    states = {}
-    for mode in ppo.ENV_SOLVES:
-        config = _tiny_train_config(ppo=dataclasses.replace(T_spread, env_solves=mode))
-        env, policy = config.build()
-        state, metrics = jax.jit(ppo.make_iteration(env, policy, config.ppo))(ppo.init_state(env, policy, config.ppo))
-        states[mode] = (state, metrics)
-    (a, ma), (b, mb) = states["sequential"], states["vmap"]
-    assert (float(ma.T), int(ma.episodes)) == (float(mb.T), int(mb.episodes))  # the same actions and episodes
-    for u, v in zip(jax.tree_util.tree_leaves((a, ma)), jax.tree_util.tree_leaves((b, mb)), strict=True):
-        np.testing.assert_allclose(np.asarray(u, float), np.asarray(v, float), rtol=1e-5, atol=1e-5)
+def test_sequential_env_solves_give_the_vmapped_steps_to_float32_rounding_and_old_configs_keep_vmap():
+    # PPO's env_solves: each environment's solve for its own T (lax.map) instead of all to the largest T (vmap);
+    # the same steps to float32 rounding (a vmapped solve's batched kernels add in another order; measured on a
+    # tiny PPO iteration: poses 5e-7 m apart, warm-start plans 8e-6, parameters 1.2e-7, the same actions)
+    from alpmbd.adaptive.distributions import ScheduleAction
+
+    env, _ = _tiny_train_config().build()
+    states = jax.vmap(env.reset)(jax.random.split(jax.random.key(5), 3))
+    actions = ScheduleAction(jnp.asarray([0, 4, 2], jnp.int32), jnp.asarray([[0.2], [-0.3], [0.0]], jnp.float32))
+    side_by_side = jax.jit(jax.vmap(env.step))(states, actions)
+    in_turn = jax.jit(lambda s, a: jax.lax.map(lambda pair: env.step(*pair), (s, a)))(states, actions)
+    assert np.asarray(in_turn[1].T).tolist() == np.asarray(side_by_side[1].T).tolist() == [2, 6, 4]
+
+    def plain(x):  # key arrays as their words
+        return jax.random.key_data(x) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key) else x
+
+    for u, v in zip(jax.tree_util.tree_leaves(in_turn), jax.tree_util.tree_leaves(side_by_side), strict=True):
+        np.testing.assert_allclose(np.asarray(plain(u), float), np.asarray(plain(v), float), rtol=1e-5, atol=1e-5)
     assert ppo.PPOConfig().env_solves == "sequential"
     old = _tiny_train_config().to_dict()
     del old["ppo"]["env_solves"]  # a config.json written before the field

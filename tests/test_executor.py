@@ -59,11 +59,11 @@ def test_a_bad_executor_is_refused_in_one_sentence(kwargs, message):
 
 
 def test_a_unit_environment_declares_its_cores_to_jax_and_mujoco(monkeypatch):
-    monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=8 --xla_dump_to=/tmp/x")
+    monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=8 --xla_cpu_enable_fast_math=false")
     one = executor.unit_environment(1)
     assert one["ALPMBD_UNIT_CORES"] == one["OMP_NUM_THREADS"] == "1"
     assert one["XLA_FLAGS"].split() == [
-        "--xla_dump_to=/tmp/x",
+        "--xla_cpu_enable_fast_math=false",
         "--xla_force_host_platform_device_count=1",
         "--xla_cpu_multi_thread_eigen=false",
     ]

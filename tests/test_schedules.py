@@ -54,6 +54,23 @@ def test_loop_view_matches_array_view(T):
         np.testing.assert_allclose(_loop_stds(schedule, T), expected, rtol=2e-4)
 
 
+def test_the_reference_vp_std_is_the_mbd_codes_sqrt_one_minus_alphabar():
+    # beta = linspace(1e-4, 1e-2, 100), alphabar = cumprod(1 - beta): the MBD reference samples with
+    # sqrt(1 - alphabar), the paper's Eq. 7 is sqrt((1 - alphabar) / alphabar)
+    abar = np.cumprod(1.0 - np.linspace(1e-4, 1e-2, 100))
+    paper, reference = VPSchedule().stds(100), VPSchedule(std="reference").stds(100)
+    np.testing.assert_allclose(reference, np.sqrt(1.0 - abar), rtol=1e-12)
+    np.testing.assert_allclose(paper, np.sqrt((1.0 - abar) / abar), rtol=1e-12)
+    assert (round(float(reference[-1]), 2), round(float(paper[-1]), 2)) == (0.63, 0.81)
+    assert paper[-1] / reference[-1] == pytest.approx(1.288, abs=1e-3)  # +29% at the top level of T = 100
+    assert np.all(paper[1:] > reference[1:]) and np.sum(paper) / np.sum(reference) == pytest.approx(1.137, abs=1e-3)
+    np.testing.assert_allclose(_loop_stds(VPSchedule(std="reference"), 100), reference[1:][::-1], rtol=2e-4)
+    leaves, tree = jax.tree_util.tree_flatten(VPSchedule(std="reference"))
+    assert len(leaves) == 2 and jax.tree_util.tree_unflatten(tree, leaves).std == "reference"  # static, not traced
+    with pytest.raises(InputError, match="vp std must be one of paper, reference; got 'ref'."):
+        make_schedule("vp", std="ref")
+
+
 @pytest.mark.parametrize(
     "kind, params, T, message",
     [

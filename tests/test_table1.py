@@ -131,7 +131,8 @@ def test_cell_keys_keep_their_format_so_old_cell_files_are_reused(tmp_path):
 
 def test_method_parameters_are_the_registered_ones_with_table1_overrides():
     config = table1.Table1Config()
-    assert config.methods == methods_lib.method_names() == ("cem", "mppi", "vp", "lp")
+    assert config.methods == methods_lib.default_methods() == ("cem", "mppi", "vp", "lp")
+    assert methods_lib.method_names() == (*config.methods, "mppi-ref", "cem-ref")  # the reference's: when named
     for name in config.methods:
         assert config.method_params(name) == methods_lib.get_spec(name).defaults()
     overridden = table1.Table1Config(sigma=0.5, sigma_max=2.0, beta1=0.02, elite_fraction=0.2)
@@ -139,7 +140,7 @@ def test_method_parameters_are_the_registered_ones_with_table1_overrides():
     assert overridden.method_params("mppi") == {"sigma": 0.5}
     assert overridden.method_params("vp") == {"beta0": 1e-4, "beta1": 0.02}
     assert overridden.method_params("lp") == {"sigma_max": 2.0}
-    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp; got 'ilqr'."):
+    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp, mppi-ref, cem-ref; got 'ilqr'."):
         config.method_params("ilqr")  # no silent fallback to another method's parameters
     for kwargs, message in [
         ({"sigma_max": 0}, "sigma_max must be finite and > 0, got 0."),
@@ -191,10 +192,10 @@ def test_a_registered_method_gets_a_column_label_colour_and_cli_choice(tmp_path,
     parser = argparse.ArgumentParser()
     table1.add_subcommand(parser.add_subparsers(dest="command"))
     help_text = " ".join(parser._subparsers._group_actions[0].choices["table1"].format_help().split())
-    assert "comma-separated: cem,mppi,vp,lp,flat [all]" in help_text
+    assert "comma-separated: cem,mppi,vp,lp,mppi-ref,cem-ref,flat [cem,mppi,vp,lp,flat: every registered" in help_text
 
     methods_lib.unregister_method("flat")
-    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp; got 'flat'."):
+    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp, mppi-ref, cem-ref; got 'flat'."):
         table1.Table1Config(methods=("flat",))
 
 
@@ -270,6 +271,21 @@ def test_the_paper_block_is_rendered_verbatim_after_our_measured_table():
         ("reacher", "lp"),
         ("pusher", "vp"),
     }
+
+
+def test_the_best_samples_score_is_its_own_table_from_the_same_cells():
+    # _cell records a best sample 0.1 above the mean sequence's score: its table has its own bold
+    config = table1.Table1Config(tasks=("hopper", "pusher"), methods=("cem", "lp"), seeds=1)
+    scores = {("hopper", "cem"): 1.234, ("hopper", "lp"): 0.5, ("pusher", "cem"): -2.0, ("pusher", "lp"): -1.004}
+    cells = {(t, m, 0): _cell(config, t, m, 0, v) for (t, m), v in scores.items()}
+    cells[("hopper", "lp", 0)]["best_sample_reward"] = 4.66  # a collapsed mean, a good best sample (as ant's VP)
+    md = table1.format_markdown(config, table1.assemble(config, cells), _meta())
+    best = md[md.index("The best sample's score") : md.index("Wall time per cell")]
+    assert "| Task | CEM | LP-MBD |\n|---|---|---|\n" in best
+    assert "| Hopper | 1.33 ± 0.00 | **4.66 ± 0.00** |" in best
+    assert "| Pusher | -1.90 ± 0.00 | **-0.90 ± 0.00** |" in best
+    assert "| Hopper | **1.23 ± 0.00** | 0.50 ± 0.00 | -0.50 ± 0.00 |" in md  # the mean sequence's table keeps CEM
+    assert "should keep the best sample" in best
 
 
 def test_host_device_flags_replace_an_earlier_count_and_keep_other_flags():

@@ -69,9 +69,14 @@ def test_table2_markdown_renders_our_numbers_then_the_paper_block_verbatim():
     ours, theirs = md.split("## The paper's Table II")
     assert "## The paper's Table II" + theirs == PAPER_BLOCK
     assert ours.startswith("# Table II: average single-episode reward on track 's' (3 seeds, N=100, H=50)\n")
-    assert "| VP-MBD | 17 | - | -60.12 ± 2.50 | 4.00 | 0 |" in ours
-    assert "| LP-MBD | 17 | 1.80 | **-55.50 ± 1.25** | **3.50** | 1 |" in ours  # best reward and fastest
-    assert "| ALP-MBD | 12.35 ± 3.21 | 1.23 ± 0.50 | -57.00 ± 0.00 | 4.50 | 0 |" in ours
+    assert "| VP-MBD | 17 | - | -60.12 ± 2.50 | 4.00 | 0 | - |" in ours
+    assert "| LP-MBD | 17 | 1.80 | **-55.50 ± 1.25** | **3.50** | 1 | - |" in ours  # best reward and fastest
+    assert "| ALP-MBD | 12.35 ± 3.21 | 1.23 ± 0.50 | -57.00 ± 0.00 | 4.50 | 0 | - |" in ours  # no per-step field
+    assert "the mean over seeds of each seed's mean ± the std across seeds" in ours
+    spread = {"T_per_step": {"mean": 12.1, "std": 5.0}, "sigma_max_per_step": {"mean": 1.2, "std": 0.7}}
+    with_spread = payload | {"rows": payload["rows"][:2] + [payload["rows"][2] | spread]}
+    row = "| ALP-MBD | 12.35 ± 3.21 | 1.23 ± 0.50 | -57.00 ± 0.00 | 4.50 | 0 | 12.10 ± 5.00, 1.20 ± 0.70 |"
+    assert row in table2.to_markdown(with_spread)
     assert "3498" not in ours and "45.5" not in ours  # no paper number in our table
     assert "- ALP-MBD minus" not in md  # no differences in the payload: none printed
     diffs = {"VP-MBD": {"mean": 3.123, "low": 1.0, "high": 5.246, "n": 3}, "LP-MBD": {"mean": None}}
@@ -153,7 +158,9 @@ def test_table2_and_generalization_write_their_files(tmp_path):
         assert d["mean"] == pytest.approx(alp["episode_reward"]["mean"] - fixed["episode_reward"]["mean"])
         assert c["worst"]["difference"] == pytest.approx(d["mean"]) and c["a_collides_only"] == 0
         assert fixed["risk"]["worst"] == fixed["episode_reward"]["mean"]
-    assert alp["T"]["std"] > 0, "the scheduler should change T along the track"
+    assert alp["T_per_step"]["std"] > 0, "the scheduler should change T along the track"
+    assert (alp["T"]["n"], alp["T"]["std"]) == (1, 0.0)  # across seeds: one seed, no spread
+    assert alp["T"]["mean"] == pytest.approx(alp["T_per_step"]["mean"])  # one seed: its mean is every step's
     assert alp["compiles"] == 1
     md = (tmp_path / "t2" / "table2.md").read_text()
     assert md.endswith(PAPER_BLOCK) and md.count("-3342 ± 128") == 1

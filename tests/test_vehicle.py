@@ -203,7 +203,7 @@ def test_vehicle_subcommand_options_and_the_method_registry():
     # no flag given: the run uses every parameter's registered default, as VehicleRunConfig's own defaults
     defaults = vehicle_tracking.VehicleRunConfig()
     assert (defaults.sigma_max, defaults.beta0, defaults.beta1, defaults.sigma) == (1.8, 1e-4, 1e-2, 0.3)
-    assert {p.name: p.default for s in methods.METHOD_SPECS.values() for p in s.params} == {
+    assert {p.name: p.default for s in methods.METHOD_SPECS.values() if s.default_column for p in s.params} == {
         "sigma": 0.3,
         "elite_fraction": 0.1,
         "beta0": 1e-4,

@@ -134,8 +134,12 @@ def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tup
     lat = np.concatenate([e["latency_ms"][1:] for e in episodes])
     row = {
         "method": SPACE_LABELS[policy.space.kind],
-        "T": common.mean_std(T_all),
-        "sigma_max": common.mean_std(sig_all),
+        # as the paper gives them: the mean over seeds of each seed's mean, +- across seeds
+        "T": common.mean_std([float(np.mean(e["T"])) for e in episodes]),
+        "sigma_max": common.mean_std([float(np.mean(e["sigma_max"])) for e in episodes]),
+        # the spread over every control step of every seed
+        "T_per_step": common.mean_std(T_all),
+        "sigma_max_per_step": common.mean_std(sig_all),
         "episode_reward": common.mean_std([r["episode_reward"] for r in per_seed]),
         "collisions": int(sum(r["collisions"] for r in per_seed)),
         "reached_goal": int(sum(r["reached_goal"] for r in per_seed)),
@@ -203,8 +207,8 @@ def to_markdown(payload: dict) -> str:
         f"# Table II: average single-episode reward on track '{payload['config']['track']}' "
         f"({payload['config']['seeds']} seeds, N={payload['config']['num_samples']}, H={payload['config']['horizon']})",
         "",
-        "| Methods | Steps T | sigma_max | Reward | Runtime [ms] | Collisions |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| Methods | Steps T | sigma_max | Reward | Runtime [ms] | Collisions | T, sigma_max per step |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         adaptive = r["method"] not in ("VP-MBD", "LP-MBD")
@@ -214,15 +218,19 @@ def to_markdown(payload: dict) -> str:
             reward = f"**{reward}**"
         if r is fastest:
             runtime = f"**{runtime}**"
+        per_step = "-"
+        if adaptive and "T_per_step" in r:  # tables written before the field gave the per-step spread as "T"
+            per_step = f"{_fmt(r['T_per_step'], 2, True)}, {_fmt(r['sigma_max_per_step'], 2, True)}"
         lines.append(
             f"| {r['method']} | {_fmt(r['T'], 2 if adaptive else 0, adaptive)} | "
-            f"{_fmt(r['sigma_max'], 2, adaptive)} | {reward} | {runtime} | {r['collisions']} |"
+            f"{_fmt(r['sigma_max'], 2, adaptive)} | {reward} | {runtime} | {r['collisions']} | {per_step} |"
         )
     lines += [
         "",
         "Reward: the task's episode reward (no compute penalty), mean ± std over seeds. T and sigma_max of the",
-        "adaptive row: mean ± std over all control steps of all seeds. Runtime: median per control step after",
-        "compile on this machine (the adaptive row includes the policy forward pass).",
+        "adaptive row, as the paper gives them: the mean over seeds of each seed's mean ± the std across seeds;",
+        "their spread over all control steps of all seeds is the last column. Runtime: median per control step",
+        "after compile on this machine (the adaptive row includes the policy forward pass).",
     ]
     differences = [(other, d) for other, d in payload.get("adaptive_minus_fixed", {}).items() if d["mean"] is not None]
     if differences:

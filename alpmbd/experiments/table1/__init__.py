@@ -197,7 +197,12 @@ def add_subcommand(subparsers) -> None:
     )
     p.add_argument("--scale", default="quick", choices=SCALES, help=f"{scales} [quick]")
     p.add_argument("--tasks", default=None, help=f"comma-separated: {','.join(brax_tasks.TASKS)} [all]")
-    p.add_argument("--methods", default=None, help=f"comma-separated: {','.join(methods_lib.method_names())} [all]")
+    p.add_argument(
+        "--methods",
+        default=None,
+        help=f"comma-separated: {','.join(methods_lib.method_names())} [{','.join(methods_lib.default_methods())}: "
+        "every registered method but the MBD reference baselines]",
+    )
     p.add_argument(
         "--seeds",
         default="5",

@@ -87,12 +87,13 @@ class Table1Config:
         the CLI's ``--render``). Renders are no results: this is not part of a cell's key or of the sweep's
         identity, and a GIF without an OpenGL backend is skipped with one sentence.
       imports: modules or ``.py`` files imported first (where outside methods register themselves; the
-        CLI imports them before it builds its parser, so that ``methods`` defaults to every one registered).
+        CLI imports them before it builds its parser, so that ``methods`` defaults to every one registered, the
+        MBD reference baselines aside: :func:`alpmbd.methods.default_methods`).
     """
 
     scale: str = "quick"
     tasks: tuple[str, ...] = dataclasses.field(default_factory=brax_tasks.table_tasks)
-    methods: tuple[str, ...] = dataclasses.field(default_factory=methods_lib.method_names)
+    methods: tuple[str, ...] = dataclasses.field(default_factory=methods_lib.default_methods)
     seeds: int = 5
     first_seed: int = 0
     devices: int | None = None

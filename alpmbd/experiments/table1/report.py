@@ -233,6 +233,26 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
         lines.append(f"| {row_labels[task]} | " + " | ".join(cells) + f" | {_fmt(row['zero_action'])} |")
     lines += [
         "",
+        "The best sample's score, from the same cells: the per-step reward of the best action sequence the "
+        "sampler scored at any level (mean ± std over the seeds; bold = best mean in the row). The table above "
+        "scores the returned mean sequence, the convention of the paper and of the MBD reference code; the mean "
+        "of good samples need not be good itself (it can cut between two of them). A user who plans open-loop "
+        "and executes the plan should keep the best sample: it is a sequence whose reward was measured.",
+        "",
+        head.replace(" | zero actions |", " |"),
+        sep[: -len("|---|")] + "|",
+    ]
+    for task in tasks:
+        best_samples = {m: rows[task]["methods"][m]["best_sample_reward"] for m in config.methods}
+        top = max((round(v["mean"], 2) for v in best_samples.values() if v["mean"] is not None), default=None)
+        cells = []
+        for m in config.methods:
+            text = _fmt(best_samples[m])
+            cells.append(f"**{text}**" if top is not None and best_samples[m]["mean"] is not None
+                         and round(best_samples[m]["mean"], 2) == top else text)  # fmt: skip
+        lines.append(f"| {row_labels[task]} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
         "Wall time per cell: solve seconds (mean over seeds, after compile) / compile seconds (once per task and "
         "method in a process).",
         "",
