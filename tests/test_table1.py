@@ -230,8 +230,9 @@ def test_an_out_folder_of_another_sweep_is_refused_in_one_sentence(tmp_path):
 PAPER_BLOCK = (
     (
         "## The paper's Table I (for reference; not measured here)\n\n"
-        "From the paper *Adaptive Linear Path Model-Based Diffusion*, Table I: N = 2048, T = 100, H = 50, 5 seeds; "
-        "bold as in the paper.\n"
+        "From the paper *Adaptive Linear Path Model-Based Diffusion*, Table I: 5 seeds, the same T, H and N for every "
+        "method (the paper gives no values; N = 2048, T = 100, H = 50, our paper scale, are the MBD reference code's "
+        "defaults); bold as in the paper.\n"
     )
     + """
 | Task | CEM | MPPI | VP-MBD | LP-MBD |
@@ -262,7 +263,10 @@ def test_the_paper_block_is_rendered_verbatim_after_our_measured_table():
     assert "2.74" not in ours and "3.80" not in ours  # no paper number leaks into our table
 
     record = paper.paper_record()
-    assert record["source"] == "Adaptive Linear Path Model-Based Diffusion, Table I (N=2048, T=100, H=50, 5 seeds)"
+    assert record["source"] == (
+        "Adaptive Linear Path Model-Based Diffusion, Table I (5 seeds; the same T, H and N for every method, "
+        "values not given)"
+    )
     assert record["rows"]["pusher"]["vp"] == {"mean": -0.53, "std": 0.11, "bold": True}
     assert record["rows"]["halfcheetah"]["cem"] == {"mean": 1.65, "std": 2.33, "bold": False}
     bold = {(t, m) for t, row in record["rows"].items() for m, v in row.items() if v["bold"]}

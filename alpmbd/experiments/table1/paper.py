@@ -1,14 +1,16 @@
 """The paper's own Table I, printed beside ours and always labelled as the paper's (never measured here).
 
 Source: *Adaptive Linear Path Model-Based Diffusion*, Table I: the per-step reward of
-open-loop trajectory optimization on six Brax tasks, ``N = 2048, T = 100, H = 50``,
-mean and std over 5 seeds, with the paper's bold.
+open-loop trajectory optimization on six Brax tasks, mean and std over 5 seeds, with the paper's
+bold. The paper gives its budget only as "the same diffusion steps T, horizon H, and sampling number"
+for every method; ``N = 2048, T = 100, H = 50`` (our ``paper`` scale) are the MBD reference code's
+defaults, not numbers the paper states.
 """
 
 from __future__ import annotations
 
 PAPER_TITLE = "Adaptive Linear Path Model-Based Diffusion"
-PAPER_SOURCE = f"{PAPER_TITLE}, Table I (N=2048, T=100, H=50, 5 seeds)"
+PAPER_SOURCE = f"{PAPER_TITLE}, Table I (5 seeds; the same T, H and N for every method, values not given)"
 """Where :data:`PAPER_TABLE` comes from (recorded in ``table1.json``)."""
 
 PAPER_COLUMNS = (("cem", "CEM"), ("mppi", "MPPI"), ("vp", "VP-MBD"), ("lp", "LP-MBD"))
@@ -56,7 +58,7 @@ PAPER_TABLE = {
     },
 }
 """The paper's Table I: ``task -> method -> (mean, std, bold in the paper)`` of the per-step
-reward over 5 seeds, ``N = 2048, T = 100, H = 50`` (:data:`PAPER_SOURCE`)."""
+reward over 5 seeds (:data:`PAPER_SOURCE`)."""
 
 
 def paper_record() -> dict:
@@ -70,7 +72,9 @@ def paper_markdown() -> list[str]:
     lines = [
         "## The paper's Table I (for reference; not measured here)",
         "",
-        f"From the paper *{PAPER_TITLE}*, Table I: N = 2048, T = 100, H = 50, 5 seeds; bold as in the paper.",
+        f"From the paper *{PAPER_TITLE}*, Table I: 5 seeds, the same T, H and N for every method (the paper gives "
+        "no values; N = 2048, T = 100, H = 50, our paper scale, are the MBD reference code's defaults); bold as in "
+        "the paper.",
         "",
         "| Task | " + " | ".join(label for _, label in PAPER_COLUMNS) + " |",
         "|---" * (len(PAPER_COLUMNS) + 1) + "|",
