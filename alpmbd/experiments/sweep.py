@@ -248,24 +248,28 @@ def _point_evaluator(config: SweepConfig):
     return evaluate_task_point, task_evaluation.sealed_notice(task), None
 
 
-def _schedulers(config: SweepConfig) -> dict[str, Any]:
-    """``{point name: scheduler}`` of every point to evaluate: the grid's, then the policy folders'."""
-    schedulers = {
+def _grid_schedulers(config: SweepConfig) -> dict[str, Any]:
+    """``{point name: fixed scheduler}`` of the grid, in its order."""
+    return {
         p.name: evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature)
         for p in grid_points(config.grid)
     }
-    for i, folder in enumerate(config.policies):
-        entry = sweep_points.policy_entry(config, folder, i)
-        if entry["kind"] == "policy":
-            schedulers[entry["name"]] = entry["scheduler"]
-    return schedulers
+
+
+def _policy_entries(config: SweepConfig) -> list[dict]:
+    """:func:`~alpmbd.experiments.sweep_points.policy_entry` of every ``--policies`` folder, in order."""
+    return [sweep_points.policy_entry(config, p, i) for i, p in enumerate(config.policies)]
 
 
 def point_unit(config: SweepConfig, name: str, revision: dict) -> dict:
     """One point as a unit of an executor (:mod:`alpmbd.experiments.executor`): the point's payload, built in
-    this (worker) process from the config alone, as :func:`run` builds it."""
+    this (worker) process from the config alone, as :func:`run` builds it (the policy folders are read only
+    for a point that is not on the grid)."""
     evaluate_point, _, _ = _point_evaluator(config)
-    return evaluate_point(name, _schedulers(config)[name], revision)
+    schedulers = _grid_schedulers(config)
+    if name not in schedulers:
+        schedulers = {e["name"]: e["scheduler"] for e in _policy_entries(config) if e["kind"] == "policy"}
+    return evaluate_point(name, schedulers[name], revision)
 
 
 def run(
@@ -284,11 +288,9 @@ def run(
     executor_lib.check_available(executor)
     evaluate_point, sealed, track_list = _point_evaluator(config)
     _check_resume(config, out)
-    entries = [sweep_points.policy_entry(config, p, i) for i, p in enumerate(config.policies)]
+    entries = _policy_entries(config)
     points = grid_points(config.grid)
-    schedulers = [
-        evaluate.fixed_scheduler(p.method, p.T, dict(p.params), config.num_samples, config.temperature) for p in points
-    ]
+    schedulers = list(_grid_schedulers(config).values())
     common.write_config(out, dataclasses.asdict(config))
     revision = provenance.code_revision()  # the code this process loaded, read once
 

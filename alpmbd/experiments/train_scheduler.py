@@ -280,7 +280,7 @@ def run_seeds(
     local = executor.kind == "local"
     units = [
         executor_lib.Unit(
-            f"seed{seed}",
+            SEED_FOLDER.format(seed=seed),
             functools.partial(run, progress=progress, resume=resume, extend_steps=extend_steps)
             if local
             else train_unit,

@@ -71,16 +71,21 @@ def assemble(config: Table1Config, cells: dict) -> dict:
             for s in config.seed_range:
                 if (r := cells.get((task, m, s))) is not None:
                     zero_by_seed[s] = r["zero_action_score"]
-        means = {m: row[m]["score"]["mean"] for m in config.methods if row[m]["score"]["mean"] is not None}
-        best_value = max((round(v, 2) for v in means.values()), default=None)
-        best = [m for m, v in means.items() if round(v, 2) == best_value]
         rows[task] = {
             "methods": row,
-            "best": best,
+            "best": best_methods({m: row[m]["score"] for m in config.methods}),
             "zero_action": mean_std(zero_by_seed[s] for s in sorted(zero_by_seed)),
             "paired": paired_differences(config, cells, task),
         }
     return rows
+
+
+def best_methods(stats: dict[str, dict]) -> list[str]:
+    """The methods of ``{method: mean_std stats}`` whose mean is the highest to 2 decimals (a row's bold; ties
+    share it); none without data."""
+    means = {m: s["mean"] for m, s in stats.items() if s["mean"] is not None}
+    best_value = max((round(v, 2) for v in means.values()), default=None)
+    return [m for m, v in means.items() if round(v, 2) == best_value]
 
 
 def paired_differences(config: Table1Config, cells: dict, task: str, level: float = 0.95) -> list[dict]:
@@ -244,12 +249,8 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
     ]
     for task in tasks:
         best_samples = {m: rows[task]["methods"][m]["best_sample_reward"] for m in config.methods}
-        top = max((round(v["mean"], 2) for v in best_samples.values() if v["mean"] is not None), default=None)
-        cells = []
-        for m in config.methods:
-            text = _fmt(best_samples[m])
-            cells.append(f"**{text}**" if top is not None and best_samples[m]["mean"] is not None
-                         and round(best_samples[m]["mean"], 2) == top else text)  # fmt: skip
+        bold = best_methods(best_samples)
+        cells = [f"**{_fmt(best_samples[m])}**" if m in bold else _fmt(best_samples[m]) for m in config.methods]
         lines.append(f"| {row_labels[task]} | " + " | ".join(cells) + " |")
     lines += [
         "",
