@@ -85,6 +85,15 @@ def cem_ref(sigma: float = REFERENCE_SIGMA, **config: Any) -> Method:
     return Method("cem-ref", schedules.make_schedule("constant", sigma=sigma), SamplerConfig(**config))
 
 
+def vp_ref(beta0: float = schedules.DEFAULT_BETA0, beta1: float = schedules.DEFAULT_BETA1, **config: Any) -> Method:
+    """VP-MBD as the MBD reference code runs it: the VP schedule with proposals of std ``sqrt(1 - abar)`` (the
+    code's form, :attr:`~alpmbd.schedules.VPSchedule.std` ``"reference"``) instead of the paper's Eq. 7; the
+    normalized-softmax weighting, as ``vp``."""
+    return Method(
+        "vp-ref", schedules.make_schedule("vp", beta0=beta0, beta1=beta1, std="reference"), SamplerConfig(**config)
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class MethodParam:
     """A schedule/weighting parameter of a method: the factory's keyword, its default and a help text."""
@@ -179,7 +188,13 @@ def make_method(name: str, **params: Any) -> Method:
     )
 
 
+# Registry order is Table I's column order: each MBD reference baseline beside ours (run when named).
 _SIGMA = MethodParam("sigma", DEFAULT_BASELINE_SIGMA, "constant proposal std > 0")
+_REFERENCE_SIGMA = MethodParam("sigma", REFERENCE_SIGMA, "constant proposal std > 0")
+_VP_PARAMS = (
+    MethodParam("beta0", schedules.DEFAULT_BETA0, "VP first beta in (0, 1)"),
+    MethodParam("beta1", schedules.DEFAULT_BETA1, "VP last beta in (0, 1)"),
+)
 register_method(
     MethodSpec(
         "cem",
@@ -189,31 +204,21 @@ register_method(
         (_SIGMA, MethodParam("elite_fraction", DEFAULT_ELITE_FRACTION, "elite fraction in (0, 1]")),
     )
 )
+register_method(
+    MethodSpec("cem-ref", "CEM (MBD reference)", cem_ref, "tab:olive", (_REFERENCE_SIGMA,), default_column=False)
+)
 register_method(MethodSpec("mppi", "MPPI", mppi, "tab:orange", (_SIGMA,)))
 register_method(
-    MethodSpec(
-        "vp",
-        "VP-MBD",
-        vp_mbd,
-        "tab:blue",
-        (
-            MethodParam("beta0", schedules.DEFAULT_BETA0, "VP first beta in (0, 1)"),
-            MethodParam("beta1", schedules.DEFAULT_BETA1, "VP last beta in (0, 1)"),
-        ),
-    )
+    MethodSpec("mppi-ref", "MPPI (MBD reference)", mppi_ref, "tab:brown", (_REFERENCE_SIGMA,), default_column=False)
+)
+register_method(MethodSpec("vp", "VP-MBD", vp_mbd, "tab:blue", _VP_PARAMS))
+register_method(
+    MethodSpec("vp-ref", "VP-MBD (MBD reference std)", vp_ref, "tab:cyan", _VP_PARAMS, default_column=False)
 )
 register_method(
     MethodSpec(
         "lp", "LP-MBD", lp_mbd, "tab:red", (MethodParam("sigma_max", schedules.DEFAULT_SIGMA_MAX, "LP top std > 0"),)
     )
-)
-
-_REFERENCE_SIGMA = MethodParam("sigma", REFERENCE_SIGMA, "constant proposal std > 0")
-register_method(
-    MethodSpec("mppi-ref", "MPPI (MBD reference)", mppi_ref, "tab:brown", (_REFERENCE_SIGMA,), default_column=False)
-)
-register_method(
-    MethodSpec("cem-ref", "CEM (MBD reference)", cem_ref, "tab:olive", (_REFERENCE_SIGMA,), default_column=False)
 )
 
 METHODS = method_names()

@@ -73,9 +73,11 @@ DEFAULT_BACKEND_SOLVES = {
 
 
 ALL_TASKS_ON_DEFAULT_BACKEND = os.environ.get("ALPMBD_BRAX_ALL") == "1"
-"""The four tests below compile Brax's physics of four more tasks (pusher's ``generalized`` the largest),
-which the 15-minute CI budget cannot hold: ``ALPMBD_BRAX_ALL=1`` runs them (ant, halfcheetah and walker2d
-passed when added; pusher measured +0.030 over the zero sequence at this budget, against its 0.02 margin)."""
+"""The four tests below *solve* four more tasks on their default Brax backend (pusher's ``generalized`` the
+largest), which the 15-minute CI budget cannot hold: ``ALPMBD_BRAX_ALL=1`` runs them (ant, halfcheetah and
+walker2d passed when added; pusher measured +0.030 over the zero sequence at this budget, against its 0.02
+margin). CI builds, resets and steps every task on its default backend, and checks each reward against its
+formula, in ``tests/test_task_rewards.py``."""
 
 
 @pytest.mark.skipif(not ALL_TASKS_ON_DEFAULT_BACKEND, reason="set ALPMBD_BRAX_ALL=1 to run (CI time budget)")
@@ -184,6 +186,32 @@ def test_sweep_resumes_and_reproduces_cells_bit_for_bit(runner, tmp_path):
     other = table1.Table1Config(tasks=("hopper",), methods=("lp",), seeds=1, num_samples=8, T=3, horizon=5)
     with pytest.raises(InputError, match="another budget"):
         table1.run(other, tmp_path, progress=False, runner=runner)
+
+
+def test_the_paper_protocol_runs_the_reference_methods_into_its_own_cells(runner, tmp_path):
+    N, T, H = BUDGETS["hopper"]
+    config = table1.Table1Config(
+        protocol="paper", tasks=("hopper",), methods=("mppi-ref", "vp-ref"), seeds=1, num_samples=N, T=T,
+        horizon=H, render=False, devices=1,
+    )  # fmt: skip
+    payload = table1.run(config, tmp_path, progress=False, runner=runner)
+    assert payload["protocol"] == "paper" and payload["cells_run"] == 2
+    cells = {m: json.loads(table1.cell_path(tmp_path, "hopper", m, 0).read_text()) for m in config.methods}
+    for cell in cells.values():
+        assert cell["key"]["protocol"] == "paper" and cell["key"]["temperature"] == 0.1  # the reference's hopper
+        assert cell["score"] > cell["zero_action_score"]
+    assert cells["mppi-ref"]["history"]["proposal_std"] == pytest.approx([1.0] * (T - 1))
+    # VP's proposals of std sqrt(1 - abar), the reference code's form, from level T - 1 down to 1
+    vp = table1.make_method("vp-ref", config.method_params("vp-ref"), config.budget, 0.1).schedule
+    assert vp.std == "reference"
+    assert cells["vp-ref"]["history"]["proposal_std"] == pytest.approx(list(vp.stds(T)[T - 1 : 0 : -1]), rel=1e-5)
+    md = (tmp_path / "table1.md").read_text()
+    assert md.splitlines()[2].startswith("Protocol `paper`: as the MBD reference code runs it")
+    assert "Temperatures: Hopper 0.1 (the protocol's: the MBD reference code's)." in md
+    assert "| Task | MPPI (MBD reference) | VP-MBD (MBD reference std) | zero actions |" in md
+    ours = table1.Table1Config(tasks=("hopper",), methods=("lp",), seeds=1, num_samples=N, T=T, horizon=H)
+    with pytest.raises(InputError, match=r"another protocol, .*\(protocol: paper -> ours"):
+        table1.run(ours, tmp_path, progress=False, runner=runner)
 
 
 def test_a_registered_method_is_a_column_of_the_sweep(runner, tmp_path, flat_method):

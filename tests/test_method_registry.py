@@ -73,7 +73,8 @@ def test_evaluate_runs_the_plugin_method_with_its_flag_on_a_task(plugin, tmp_pat
     with pytest.raises(SystemExit):
         cli.main(["evaluate", "--import", plugin, "--help"])
     flat = " ".join(capsys.readouterr().out.split())
-    assert "--width X constant std > 0 (method wide) [0.5]" in flat and "{cem,mppi,vp,lp,mppi-ref,cem-ref,wide}" in flat
+    assert "--width X constant std > 0 (method wide) [0.5]" in flat
+    assert "{cem,cem-ref,mppi,mppi-ref,vp,vp-ref,lp,wide}" in flat
 
 
 def test_a_plugin_parameter_for_another_method_is_one_sentence_and_nothing_is_written(plugin, tmp_path, capsys):
@@ -128,7 +129,7 @@ def test_table1_runs_the_plugin_method_with_its_flag(plugin, tmp_path):
 
 def test_flags_come_from_the_registry_and_a_clash_with_a_commands_option_is_refused(capsys):
     assert method_args.param_names() == ("sigma", "elite_fraction", "beta0", "beta1", "sigma_max")
-    assert [s.name for s in method_args.param_owners()["sigma"]] == ["cem", "mppi", "mppi-ref", "cem-ref"]  # one flag
+    assert [s.name for s in method_args.param_owners()["sigma"]] == ["cem", "cem-ref", "mppi", "mppi-ref"]  # one flag
     clash = methods.MethodSpec("clash", "Clash", methods.mppi, "k", (methods.MethodParam("seeds", 1.0, "seeds"),))
     methods.register_method(clash)
     try:

@@ -62,14 +62,15 @@ def test_rows_labels_choices_and_temperatures_come_from_the_task_specs():
     assert tuple(specs) == PAPER_ORDER == brax_tasks.TABLE_TASKS == table1.Table1Config().tasks
     assert [(s.name, s.label) for s in specs.values()] == list(paper.PAPER_ROWS)
     assert brax_tasks.TASKS == tuple(sorted(PAPER_ORDER))
-    assert {n: s.temperature for n, s in specs.items()} == {
-        "ant": 0.1,
+    assert {n: s.temperature for n, s in specs.items()} == {  # chosen on seeds 100-104 (the last test)
+        "ant": 1.0,
         "hopper": 0.1,
-        "halfcheetah": 0.4,
+        "halfcheetah": 0.1,
         "walker2d": 0.1,
         "reacher": 1.0,
         "pusher": 1.0,
     }
+    assert {s.temperature_source for s in specs.values()} == {"ours"}
     assert {n: s.backend for n, s in specs.items() if s.backend != "positional"} == {"pusher": "generalized"}
     with pytest.raises(dataclasses.FrozenInstanceError):
         specs["ant"].temperature = 0.2
@@ -105,6 +106,7 @@ def test_cell_keys_keep_their_format_so_old_cell_files_are_reused(tmp_path):
     for method, params in expected_params.items():
         key = table1.cell_key(config, _fake_task("hopper"), method, 0)
         assert key == {
+            "protocol": "ours",
             "task": "hopper",
             "backend": "positional",
             "method": method,
@@ -116,13 +118,16 @@ def test_cell_keys_keep_their_format_so_old_cell_files_are_reused(tmp_path):
             "params": params,
         }
         assert list(key["params"]) == list(params)  # the registered parameters' order
-    # a cell file as the single-module table1 wrote it (the same key, through JSON) is reused
+    # a cell file as the single-module table1 wrote it (the same key, through JSON, before keys held the
+    # protocol) is reused as the protocol `ours`, and never by the protocol `paper`
     old = _cell(config, "reacher", "vp", 0, -0.2)
+    old["key"] = {k: v for k, v in old["key"].items() if k != "protocol"}
     path = table1.cell_path(tmp_path, "reacher", "vp", 0)
     path.parent.mkdir(parents=True)
     path.write_text(json.dumps(old, indent=1))
     key = table1.cell_key(config, _fake_task("reacher"), "vp", 0)
     assert table1.read_cell(path, key) == old
+    assert table1.read_cell(path, key | {"protocol": "paper"}) is None
     assert table1.read_cell(path, key | {"T": 4}) is None  # stale: another budget
     assert table1.read_cell(path, key | {"params": {"beta0": 0.001, "beta1": 0.01}}) is None
     table1.write_cell(tmp_path / "again", old)
@@ -132,7 +137,8 @@ def test_cell_keys_keep_their_format_so_old_cell_files_are_reused(tmp_path):
 def test_method_parameters_are_the_registered_ones_with_table1_overrides():
     config = table1.Table1Config()
     assert config.methods == methods_lib.default_methods() == ("cem", "mppi", "vp", "lp")
-    assert methods_lib.method_names() == (*config.methods, "mppi-ref", "cem-ref")  # the reference's: when named
+    # the reference's: beside ours, run when named
+    assert methods_lib.method_names() == ("cem", "cem-ref", "mppi", "mppi-ref", "vp", "vp-ref", "lp")
     for name in config.methods:
         assert config.method_params(name) == methods_lib.get_spec(name).defaults()
     overridden = table1.Table1Config(sigma=0.5, sigma_max=2.0, beta1=0.02, elite_fraction=0.2)
@@ -140,7 +146,8 @@ def test_method_parameters_are_the_registered_ones_with_table1_overrides():
     assert overridden.method_params("mppi") == {"sigma": 0.5}
     assert overridden.method_params("vp") == {"beta0": 1e-4, "beta1": 0.02}
     assert overridden.method_params("lp") == {"sigma_max": 2.0}
-    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp, mppi-ref, cem-ref; got 'ilqr'."):
+    registered = "cem, cem-ref, mppi, mppi-ref, vp, vp-ref, lp"
+    with pytest.raises(InputError, match=f"method must be one of {registered}; got 'ilqr'."):
         config.method_params("ilqr")  # no silent fallback to another method's parameters
     for kwargs, message in [
         ({"sigma_max": 0}, "sigma_max must be finite and > 0, got 0."),
@@ -192,21 +199,30 @@ def test_a_registered_method_gets_a_column_label_colour_and_cli_choice(tmp_path,
     parser = argparse.ArgumentParser()
     table1.add_subcommand(parser.add_subparsers(dest="command"))
     help_text = " ".join(parser._subparsers._group_actions[0].choices["table1"].format_help().split())
-    assert "comma-separated: cem,mppi,vp,lp,mppi-ref,cem-ref,flat [cem,mppi,vp,lp,flat: every registered" in help_text
+    help_text = help_text.replace("- ", "-")  # argparse may wrap a line after a name's hyphen
+    choices = "comma-separated: cem,cem-ref,mppi,mppi-ref,vp,vp-ref,lp,flat"
+    assert f"{choices} [the protocol's; ours: cem,mppi,vp,lp,flat, every registered" in help_text
 
     methods_lib.unregister_method("flat")
-    with pytest.raises(InputError, match="method must be one of cem, mppi, vp, lp, mppi-ref, cem-ref; got 'flat'."):
+    registered = "cem, cem-ref, mppi, mppi-ref, vp, vp-ref, lp"
+    with pytest.raises(InputError, match=f"method must be one of {registered}; got 'flat'."):
         table1.Table1Config(methods=("flat",))
 
 
-def _record(methods: dict, num_samples: int = 16, backend=None) -> dict:
-    """The parts of ``config.json`` the sweep identity reads (plus fields it ignores)."""
-    return {
+def _record(methods: dict, num_samples: int = 16, backend=None, protocol=None, tasks=None) -> dict:
+    """The parts of ``config.json`` the sweep identity reads (plus fields it ignores); without ``protocol`` and
+    ``tasks``, as the single-module table1 wrote it."""
+    record = {
         "experiment": "table1",
         "config": {"backend": backend, "temperature": None, "sigma_max": 1.8, "seeds": 1},
         "budget": {"num_samples": num_samples, "T": 3, "horizon": 50, "env_steps_per_cell": 1},
         "methods": methods,
     }
+    if protocol is not None:
+        record["config"]["protocol"] = protocol
+    if tasks is not None:
+        record["tasks"] = {t: {"backend": "positional", "temperature": v} for t, v in tasks.items()}
+    return record
 
 
 def test_an_out_folder_of_another_sweep_is_refused_in_one_sentence(tmp_path):
@@ -219,10 +235,17 @@ def test_an_out_folder_of_another_sweep_is_refused_in_one_sentence(tmp_path):
         (_record({"lp": {"sigma_max": 2.0}}), "lp: {'sigma_max': 1.8} -> {'sigma_max': 2.0}"),
         (_record(defaults, num_samples=32), "budget: "),
         (_record(defaults, backend="generalized"), "backend: None -> generalized"),
+        (_record(defaults, protocol="paper"), "protocol: ours -> paper"),
     ]:
-        with pytest.raises(InputError, match="holds a table1 sweep with another budget or method parameters") as err:
+        message = "holds a table1 sweep with another protocol, budget, temperature or method parameters"
+        with pytest.raises(InputError, match=message) as err:
             sweep.check_same_sweep(path, record)
         assert what in str(err.value) and len(str(err.value).splitlines()) == 1
+    # a task's temperature: refused when a task both sweeps run has another; other tasks may differ
+    path.write_text(json.dumps(_record(defaults, protocol="ours", tasks={"hopper": 0.1, "reacher": 1.0})))
+    sweep.check_same_sweep(path, _record(defaults, tasks={"hopper": 0.1, "pusher": 0.3}))
+    with pytest.raises(InputError, match=r"\(reacher temperature: 1.0 -> 0.3\); use another --out.$"):
+        sweep.check_same_sweep(path, _record(defaults, tasks={"hopper": 0.1, "reacher": 0.3}))
     path.write_text("{not json")
     sweep.check_same_sweep(path, _record({"lp": {"sigma_max": 2.0}}))  # unreadable: nothing to protect
 
@@ -464,3 +487,103 @@ def test_cell_seconds_count_a_compile_shared_by_seeds_once():
     }
     assert report.cells_seconds(cells) == pytest.approx(11.5)
     assert report.cells_seconds({}) == 0.0
+
+
+def test_the_protocol_picks_the_columns_and_the_temperatures_and_is_in_every_cell_key():
+    ours, ref = table1.Table1Config(), table1.Table1Config(protocol="paper")
+    assert ours.methods == ("cem", "mppi", "vp", "lp")
+    assert ref.methods == table1.PROTOCOL_METHODS["paper"] == ("cem-ref", "mppi-ref", "vp-ref", "lp")
+    expected = {"ant": 0.1, "hopper": 0.1, "halfcheetah": 0.4, "walker2d": 0.1, "reacher": 0.1, "pusher": 0.1}
+    assert {t: ref.temperature_of(_fake_task(t)) for t in PAPER_ORDER} == expected  # mbd/planners temp_recommend
+    specs = brax_tasks.TASK_SPECS
+    assert {t: ours.temperature_of(_fake_task(t)) for t in PAPER_ORDER} == {t: specs[t].temperature for t in specs}
+    # precedence: --temperature X over TASK=X over the protocol's
+    per_task = table1.Table1Config(protocol="paper", temperatures={"reacher": 1.0})
+    assert per_task.temperatures == (("reacher", 1.0),)
+    assert per_task.temperature_of(_fake_task("reacher")) == 1.0 and per_task.temperature_of(_fake_task("ant")) == 0.1
+    both = table1.Table1Config(temperature=0.3, temperatures=(("reacher", 1.0),))
+    assert both.temperature_of(_fake_task("reacher")) == 0.3
+    key_ours = table1.cell_key(ours, _fake_task("hopper"), "lp", 0)
+    key_ref = table1.cell_key(ref, _fake_task("hopper"), "lp", 0)
+    assert key_ours["protocol"] == "ours" and key_ref["protocol"] == "paper"
+    key_ref["protocol"] = "ours"
+    assert key_ours == key_ref  # the same cell in all else
+    # the reference methods' parameters are their registered ones
+    assert ref.method_params("cem-ref") == {"sigma": 1.0}
+    assert ref.method_params("vp-ref") == {"beta0": 1e-4, "beta1": 0.01}
+    vp_ref = table1.make_method("vp-ref", ref.method_params("vp-ref"), ref.budget, 0.1)
+    assert (vp_ref.name, vp_ref.schedule.std) == ("vp-ref", "reference")
+    for kwargs, message in [
+        ({"protocol": "mbd"}, "protocol must be one of ours, paper; got 'mbd'."),
+        ({"temperatures": {"reacher": 0.0}}, "temperature of reacher must be finite and > 0, got 0."),
+        ({"tasks": ("hopper",), "temperatures": {"reacher": 1.0}}, "task of a per-task temperature must be one of"),
+        ({"temperatures": 3}, "temperatures must be (task, value) pairs or a mapping of task to a number, got 3."),
+    ]:
+        with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+            table1.Table1Config(**kwargs)
+
+
+def test_the_temperature_flag_takes_one_value_or_task_pairs():
+    assert table1.parse_temperature(None) == (None, ())
+    assert table1.parse_temperature("0.3") == (0.3, ())
+    assert table1.parse_temperature("reacher=1, pusher=0.3") == (None, (("reacher", 1.0), ("pusher", 0.3)))
+    for bad in ["", "hot", "reacher=", "reacher=1=2", "reacher:1"]:
+        with pytest.raises(InputError, match=r"^--temperature must be a number > 0 or TASK=X pairs separated by"):
+            table1.parse_temperature(bad)
+
+
+def _rows_of(means: dict) -> dict:
+    """``assemble``-shaped rows with one mean per (task, method)."""
+    return {t: {"methods": {m: {"score": {"mean": v, "std": 0.0}} for m, v in r.items()}} for t, r in means.items()}
+
+
+def test_row_orderings_are_compared_with_the_papers_leader_and_diffusion_above_mppi():
+    assert paper.paper_leaders("hopper") == ("vp", "lp") and paper.paper_leaders("ant") == ("cem",)
+    methods = ("cem-ref", "mppi-ref", "vp-ref", "lp")
+    rows = _rows_of(
+        {
+            "ant": {"cem-ref": 3.0, "mppi-ref": 1.0, "vp-ref": 2.0, "lp": 2.5},  # as the paper: CEM leads
+            "hopper": {"cem-ref": 1.0, "mppi-ref": 0.5, "vp-ref": 1.2, "lp": 1.1},  # VP leads: a paper leader
+            "reacher": {"cem-ref": -0.1, "mppi-ref": -0.3, "vp-ref": -0.2, "lp": -0.25},  # CEM leads: not the paper's
+            "pusher": {"cem-ref": -0.9, "mppi-ref": -0.4, "vp-ref": -0.3, "lp": -0.5},  # LP below MPPI
+        }
+    )
+    check = paper.ordering_check(rows, methods)
+    assert check["columns"] == {"cem": "cem-ref", "mppi": "mppi-ref", "vp": "vp-ref", "lp": "lp"}
+    assert {t: r["matches"] for t, r in check["rows"].items()} == {
+        "ant": True,
+        "hopper": True,
+        "reacher": False,
+        "pusher": False,
+    }
+    assert check["rows"]["reacher"]["leader"] == "cem-ref" and check["rows"]["reacher"]["diffusion_above_mppi"]
+    assert not check["rows"]["pusher"]["diffusion_above_mppi"] and check["rows"]["pusher"]["leader_matches"]
+    assert (check["matching_rows"], check["rows_compared"]) == (2, 4)
+    labels = report.method_labels(methods)
+    md = "\n".join(paper.ordering_markdown(check, labels, report.task_labels(rows)))
+    assert "Rows ordered as in the paper: 2 of 4." in md
+    assert "| Reacher | CEM (MBD reference) (VP-MBD or LP-MBD) | yes | no |" in md
+    assert "| Pusher | VP-MBD (MBD reference std) (VP-MBD) | no | no |" in md
+    # no check without the paper's four columns once each (two CEMs; a column missing)
+    assert paper.ordering_check(rows, ("cem", "cem-ref", "mppi-ref", "vp-ref", "lp")) is None
+    assert paper.ordering_check(rows, ("cem-ref", "mppi-ref", "lp")) is None
+
+
+def test_the_tasks_temperatures_are_the_ones_chosen_on_seeds_that_are_not_reported():
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    folder = root / "results" / "table1-temperatures"
+    committed = json.loads((folder / "choice.json").read_text())
+    spec = importlib.util.spec_from_file_location("choose_temperatures", root / "studies/table1/choose_temperatures.py")
+    chooser = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(chooser)
+    again = chooser.choose(folder)  # the rule, applied again to the committed records
+    assert again == committed
+    assert committed["seeds"] == list(range(100, 105)) and not set(committed["seeds"]) & set(range(5))
+    for task, row in committed["tasks"].items():
+        means = {float(lam): v["mean"] for lam, v in row["by_temperature"].items() if v["mean"] is not None}
+        assert row["chosen"] == max(means, key=means.get) and len(means) == len(committed["grid"])
+        assert brax_tasks.TASK_SPECS[task].temperature == row["chosen"]
+    assert set(committed["tasks"]) == set(PAPER_ORDER)

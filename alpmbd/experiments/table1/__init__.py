@@ -50,7 +50,11 @@ from alpmbd.experiments.table1.config import (
     BUDGETS,
     PAPER,
     PARAM_OVERRIDES,
+    PROTOCOL_METHODS,
+    PROTOCOLS,
     QUICK,
+    REFERENCE_DEFAULT_TEMPERATURE,
+    REFERENCE_TEMPERATURES,
     RENDER_FORMATS,
     SCALES,
     Budget,
@@ -76,7 +80,10 @@ __all__ = [
     "PAPER_SOURCE",
     "PAPER_TABLE",
     "PARAM_OVERRIDES",
+    "PROTOCOLS",
+    "PROTOCOL_METHODS",
     "QUICK",
+    "REFERENCE_TEMPERATURES",
     "RENDER_FORMATS",
     "RESULT_FORMAT",
     "SCALES",
@@ -93,6 +100,7 @@ __all__ = [
     "host_device_flags",
     "make_method",
     "parse_seeds",
+    "parse_temperature",
     "plot_convergence",
     "prepare_devices",
     "read_cell",
@@ -127,6 +135,23 @@ def parse_seeds(value: str) -> tuple[int, int]:
     return a, b - a
 
 
+def parse_temperature(value: str | None) -> tuple[float | None, tuple[tuple[str, float], ...]]:
+    """``(temperature, temperatures)`` of ``--temperature``: ``X`` (every task) or ``TASK=X,TASK=X`` (those tasks)."""
+    if value is None:
+        return None, ()
+    text = str(value).strip()
+    message = f"--temperature must be a number > 0 or TASK=X pairs separated by commas, got {value!r}."
+    try:
+        if "=" not in text:
+            return float(text), ()
+        pairs = [item.split("=") for item in text.split(",") if item.strip()]
+        if not pairs or any(len(pair) != 2 for pair in pairs):
+            raise ValueError
+        return None, tuple((task.strip(), float(v)) for task, v in pairs)
+    except ValueError:
+        raise validation.InputError(message) from None
+
+
 def _cmd(args: argparse.Namespace) -> int:
     if args.devices is not None:
         validation.check_int_at_least("--devices", args.devices, 1)
@@ -139,16 +164,19 @@ def _cmd(args: argparse.Namespace) -> int:
     first_seed, seeds = parse_seeds(args.seeds)
     defaults = Table1Config()
     fields, params = method_args.split_params(method_args.given_params(args), PARAM_OVERRIDES)
+    temperature, temperatures = parse_temperature(args.temperature)
     config = Table1Config(
         scale=args.scale,
+        protocol=args.protocol,
         tasks=_split(args.tasks, "tasks") or defaults.tasks,
-        methods=_split(args.methods, "methods") or defaults.methods,
+        methods=_split(args.methods, "methods"),
         seeds=seeds,
         first_seed=first_seed,
         devices=devices,
         backend=args.backend,
         threads=args.threads,
-        temperature=args.temperature,
+        temperature=temperature,
+        temperatures=temperatures,
         num_samples=args.samples,
         T=args.T,
         horizon=args.horizon,
@@ -189,6 +217,7 @@ def add_subcommand(subparsers) -> None:
     b = {name: BUDGETS[name] for name in SCALES}
     scales = " or ".join(f"{name} (N={v.num_samples}, T={v.T}, H={v.horizon})" for name, v in b.items())
     temperatures = ", ".join(f"{s.name} {s.temperature}" for s in map(brax_tasks.get_task_spec, brax_tasks.TASKS))
+    reference = ", ".join(f"{t} {v}" for t, v in REFERENCE_TEMPERATURES.items())
     p = subparsers.add_parser(
         COMMAND,
         help="the paper's Table I: open-loop Brax trajectory optimization",
@@ -196,12 +225,20 @@ def add_subcommand(subparsers) -> None:
         "and seed; writes every cell as it finishes (rerun to resume), the table, figures and config.json to --out.",
     )
     p.add_argument("--scale", default="quick", choices=SCALES, help=f"{scales} [quick]")
+    p.add_argument(
+        "--protocol",
+        default="ours",
+        choices=PROTOCOLS,
+        help="ours: this library's baselines (cem, mppi), the paper's VP std and the tasks' own temperatures; paper: "
+        f"the MBD reference code's baselines and VP std ({','.join(PROTOCOL_METHODS['paper'])}) and its "
+        f"temperatures ({reference}, else {REFERENCE_DEFAULT_TEMPERATURE}); recorded in every cell's key [ours]",
+    )
     p.add_argument("--tasks", default=None, help=f"comma-separated: {','.join(brax_tasks.TASKS)} [all]")
     p.add_argument(
         "--methods",
         default=None,
-        help=f"comma-separated: {','.join(methods_lib.method_names())} [{','.join(methods_lib.default_methods())}: "
-        "every registered method but the MBD reference baselines]",
+        help=f"comma-separated: {','.join(methods_lib.method_names())} [the protocol's; ours: "
+        f"{','.join(methods_lib.default_methods())}, every registered method but the MBD reference baselines]",
     )
     p.add_argument(
         "--seeds",
@@ -229,9 +266,9 @@ def add_subcommand(subparsers) -> None:
     )
     p.add_argument(
         "--temperature",
-        type=float,
         default=None,
-        help=f"weighting temperature for every task [each task's own: {temperatures}]",
+        help="weighting temperature: X for every task, or TASK=X,TASK=X for those tasks [the protocol's; ours: "
+        f"each task's own, {temperatures}]",
     )
     p.add_argument("--samples", type=int, default=None, help="override N, samples per level")
     p.add_argument("--T", type=int, default=None, help="override T, noise levels (T-1 iterations), >= 2")

@@ -2,8 +2,9 @@
 
 A cell file is written atomically (:mod:`alpmbd.io`) as soon as its solve ends, and is
 reused by a later sweep when it parses, holds every field of a finished cell and its
-``key`` (:func:`cell_key`: task, backend, method, seed, ``N``, ``T``, ``H``, temperature,
-method parameters) equals the sweep's; anything else (missing, corrupt, stale) is run again.
+``key`` (:func:`cell_key`: protocol, task, backend, method, seed, ``N``, ``T``, ``H``, temperature,
+method parameters) equals the sweep's (a key written before keys held the protocol is ``ours``);
+anything else (missing, corrupt, stale) is run again.
 A sweep also re-runs a cell whose ``result_format`` is not :data:`RESULT_FORMAT` (or that
 has none): it was solved by code that may give other results (see :func:`scan_cells`).
 
@@ -40,12 +41,16 @@ def cell_path(out: Path, task: str, method: str, seed: int) -> Path:
 
 
 def cell_key(config: Table1Config, task, method: str, seed: int) -> dict:
-    """What a cell's result depends on (its file's ``key``): task, backend, method, seed, budget, parameters.
+    """What a cell's result depends on (its file's ``key``): protocol, task, backend, method, seed, budget,
+    temperature, parameters.
 
-    ``task`` is the :class:`~alpmbd.tasks.brax_tasks.BraxTask` (name and backend as built).
+    ``task`` is the :class:`~alpmbd.tasks.brax_tasks.BraxTask` (name and backend as built). The protocol
+    (:data:`~alpmbd.experiments.table1.config.PROTOCOLS`) keeps the cells of two protocols apart even where
+    their method and temperature agree: a protocol's table reuses nothing of another's.
     """
     b = config.budget
     return {
+        "protocol": config.protocol,
         "task": task.name,
         "backend": task.backend,
         "method": method,
@@ -91,8 +96,20 @@ def read_compact_book(records: Path) -> dict:
     return books.read_book(Path(records) / COMPACT_BOOK)
 
 
+LEGACY_PROTOCOL = "ours"
+"""The protocol of a cell whose key has none (written before keys held it): today's ``ours``."""
+
+
+def stored_key(cell: dict) -> object:
+    """A cell record's key as this code writes it: a key without ``protocol`` is :data:`LEGACY_PROTOCOL`'s."""
+    key = cell.get("key")
+    if isinstance(key, dict) and "protocol" not in key:
+        return {"protocol": LEGACY_PROTOCOL} | key
+    return key
+
+
 def _usable(cell: object, key: dict, required: tuple[str, ...]) -> dict | None:
-    if not isinstance(cell, dict) or cell.get("key") != key:
+    if not isinstance(cell, dict) or stored_key(cell) != key:
         return None
     return cell if all(k in cell for k in required) else None
 

@@ -46,6 +46,17 @@ QUICK = Budget(num_samples=192, T=12, horizon=50)
 """Quick scale: the whole 6 x 4 x 5 table within 2 hours on a 2-core CPU (``docs/brax.md``)."""
 BUDGETS = {"quick": QUICK, "paper": PAPER}
 
+PROTOCOLS = ("ours", "paper")
+"""How Table I is run: ``ours`` (this library's baselines, the paper's VP std, the temperatures chosen on seeds
+that are not reported) or ``paper`` (as the MBD reference code runs it: its baselines, its VP std, its
+temperatures)."""
+PROTOCOL_METHODS = {"paper": ("cem-ref", "mppi-ref", "vp-ref", "lp")}
+"""The default columns of a protocol other than ``ours`` (``ours``: :func:`alpmbd.methods.default_methods`)."""
+REFERENCE_TEMPERATURES = {"ant": 0.1, "halfcheetah": 0.4, "hopper": 0.1, "walker2d": 0.1}
+"""The MBD reference code's recommended temperature per task (``temp_recommend`` in ``mbd/planners``)."""
+REFERENCE_DEFAULT_TEMPERATURE = 0.1
+"""The MBD reference code's temperature of a task it recommends none for (its ``temp_sample`` default)."""
+
 PARAM_OVERRIDES = ("sigma_max", "beta0", "beta1", "sigma", "elite_fraction")
 """Fields of :class:`Table1Config` that override the registered parameter of the same name."""
 
@@ -59,8 +70,14 @@ class Table1Config:
       tasks: tasks to run (rows), from :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`
         (default: every task registered when the config is made, in Table I's row order:
         the paper's six, then the tasks registered with ``register_task_spec``).
-      methods: methods to run (columns), from :data:`alpmbd.methods.METHOD_SPECS`
-        (default: every method registered when the config is made).
+      protocol: one of :data:`PROTOCOLS`: the default columns and temperatures. ``ours``: every method
+        registered when the config is made but the MBD reference baselines
+        (:func:`alpmbd.methods.default_methods`), each task's own temperature
+        (:attr:`~alpmbd.tasks.brax_tasks.BraxTaskSpec.temperature`). ``paper``: the MBD reference code's
+        baselines and VP std (:data:`PROTOCOL_METHODS`) and its temperatures (:data:`REFERENCE_TEMPERATURES`,
+        else :data:`REFERENCE_DEFAULT_TEMPERATURE`). Recorded in every cell's key; a cell written before
+        the field is ``ours``.
+      methods: methods to run (columns), from :data:`alpmbd.methods.METHOD_SPECS` (default: the protocol's).
       seeds: how many seeds per (task, method), >= 1: ``first_seed .. first_seed + seeds - 1``.
       first_seed: the first seed, >= 0 (a job of a sweep split over processes or machines runs
         its own seed range into a shared ``--out``; a run over all seeds then assembles).
@@ -69,8 +86,9 @@ class Table1Config:
         :data:`alpmbd.tasks.brax_tasks.BACKENDS`; ``mujoco`` is MuJoCo's C engine.
       threads: threads of the ``mujoco`` backend's rollout pool (None: every usable core);
         results do not depend on it. Ignored by the Brax backends.
-      temperature: weighting temperature for every task (None: each task's own,
-        :attr:`alpmbd.tasks.brax_tasks.BraxTaskSpec.temperature`).
+      temperature: weighting temperature for every task (None: the protocol's, see ``protocol``).
+      temperatures: per-task temperatures, ``(task, value)`` pairs or a mapping, for the tasks they name
+        (under ``temperature``, over the protocol's).
       num_samples, T, horizon: overrides of the scale's budget (None: keep).
       sigma_max: LP-MBD's top std (None: the registered default, 1.8).
       beta0, beta1: VP-MBD's schedule (None: the registered defaults, 1e-4 and 1e-2).
@@ -93,13 +111,15 @@ class Table1Config:
 
     scale: str = "quick"
     tasks: tuple[str, ...] = dataclasses.field(default_factory=brax_tasks.table_tasks)
-    methods: tuple[str, ...] = dataclasses.field(default_factory=methods_lib.default_methods)
+    methods: tuple[str, ...] | None = None
+    protocol: str = "ours"
     seeds: int = 5
     first_seed: int = 0
     devices: int | None = None
     backend: str | None = None
     threads: int | None = None
     temperature: float | None = None
+    temperatures: tuple[tuple[str, float], ...] = ()
     num_samples: int | None = None
     T: int | None = None
     horizon: int | None = None
@@ -122,6 +142,11 @@ class Table1Config:
             registry.import_plugin(target)
         object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_OVERRIDES))
         validation.check_choice("scale", self.scale, SCALES)
+        validation.check_choice("protocol", self.protocol, PROTOCOLS)
+        if self.methods is None:
+            object.__setattr__(self, "methods", PROTOCOL_METHODS.get(self.protocol) or methods_lib.default_methods())
+        object.__setattr__(self, "methods", tuple(self.methods))
+        object.__setattr__(self, "temperatures", _temperature_pairs(self.temperatures))
         validation.check_choice("render format", self.render_format, RENDER_FORMATS)
         if not self.tasks:
             raise validation.InputError("tasks must name at least one task.")
@@ -145,6 +170,9 @@ class Table1Config:
             mujoco_rollout.check_threads(self.threads)
         if self.temperature is not None:
             validation.check_positive("temperature", self.temperature)
+        for task, value in self.temperatures:
+            validation.check_choice("task of a per-task temperature", task, self.tasks)
+            validation.check_positive(f"temperature of {task}", value)
         self.budget  # noqa: B018  (checks N, T, H)
         checks = {
             "sigma_max": validation.check_positive,
@@ -176,8 +204,16 @@ class Table1Config:
         )
 
     def temperature_of(self, task) -> float:
-        """The temperature used on ``task`` (a :class:`~alpmbd.tasks.brax_tasks.BraxTask`)."""
-        return task.temperature if self.temperature is None else float(self.temperature)
+        """The temperature used on ``task`` (a :class:`~alpmbd.tasks.brax_tasks.BraxTask`): ``temperature``, else
+        its entry of ``temperatures``, else the protocol's (``ours``: the task's own; ``paper``: the reference's)."""
+        if self.temperature is not None:
+            return float(self.temperature)
+        per_task = dict(self.temperatures)
+        if task.name in per_task:
+            return per_task[task.name]
+        if self.protocol == "paper":
+            return REFERENCE_TEMPERATURES.get(task.name, REFERENCE_DEFAULT_TEMPERATURE)
+        return task.temperature
 
     def param_overrides(self) -> dict[str, float]:
         """``{parameter: value}`` of the :data:`PARAM_OVERRIDES` fields that are set (not None), then ``params``."""
@@ -194,6 +230,18 @@ class Table1Config:
           InputError: for a method that is not registered.
         """
         return methods_lib.get_spec(method).pick_params(self.param_overrides())
+
+
+def _temperature_pairs(value) -> tuple[tuple[str, float], ...]:
+    """``temperatures`` as sorted ``(task, float)`` pairs (from pairs or a mapping); one sentence if malformed."""
+    items = value.items() if isinstance(value, dict) else value
+    try:
+        pairs = {str(task): float(v) for task, v in items}
+    except (TypeError, ValueError):
+        raise validation.InputError(
+            f"temperatures must be (task, value) pairs or a mapping of task to a number, got {value!r}."
+        ) from None
+    return tuple(sorted(pairs.items()))
 
 
 def make_method(method: str, params: dict, budget: Budget, temperature: float) -> methods_lib.Method:

@@ -15,6 +15,11 @@ PAPER_SOURCE = f"{PAPER_TITLE}, Table I (5 seeds; the same T, H and N for every 
 
 PAPER_COLUMNS = (("cem", "CEM"), ("mppi", "MPPI"), ("vp", "VP-MBD"), ("lp", "LP-MBD"))
 """The paper's columns: ``(method name, the paper's label)``, in the paper's order."""
+PAPER_COLUMN_OF = {"cem": "cem", "cem-ref": "cem", "mppi": "mppi", "mppi-ref": "mppi", "vp": "vp", "vp-ref": "vp"}
+PAPER_COLUMN_OF["lp"] = "lp"
+"""The paper's column a registered method stands for (ours or the MBD reference code's variant)."""
+DIFFUSION_COLUMNS = ("vp", "lp")
+"""The paper's diffusion columns (each above MPPI on every row of the paper's table)."""
 PAPER_ROWS = (("ant", "Ant"), ("hopper", "Hopper"), ("halfcheetah", "HalfCheetah"))
 PAPER_ROWS += (("walker2d", "Walker2D"), ("reacher", "Reacher"), ("pusher", "Pusher"))
 """The paper's rows: ``(task name, the paper's label)``, in the paper's order."""
@@ -59,6 +64,78 @@ PAPER_TABLE = {
 }
 """The paper's Table I: ``task -> method -> (mean, std, bold in the paper)`` of the per-step
 reward over 5 seeds (:data:`PAPER_SOURCE`)."""
+
+
+def paper_leaders(task: str) -> tuple[str, ...]:
+    """The paper's columns with the highest mean on ``task`` (ties share it: VP and LP on hopper and reacher)."""
+    row = PAPER_TABLE[task]
+    top = max(v[0] for v in row.values())
+    return tuple(m for m, v in row.items() if v[0] == top)
+
+
+def ordering_check(rows: dict, methods) -> dict | None:
+    """Whether our table orders each of the paper's rows as the paper does, from ``assemble``'s ``rows``.
+
+    Two things per row: the method with the highest mean is one of the paper's leaders
+    (:func:`paper_leaders`), and both diffusion columns have a higher mean than MPPI (as on every row of
+    the paper). Only for a selection of methods that stands for the paper's four columns once each
+    (:data:`PAPER_COLUMN_OF`); None otherwise.
+
+    Returns:
+      ``{"columns": {paper column: method}, "rows": {task: {"leader", "paper_leaders", "leader_matches",
+      "diffusion_above_mppi", "matches"}}, "matching_rows": k, "rows_compared": n}`` over the tasks of the
+      paper's table that have every column's mean.
+    """
+    columns = {PAPER_COLUMN_OF[m]: m for m in methods if m in PAPER_COLUMN_OF}
+    if len(columns) != len(PAPER_COLUMNS) or sum(m in PAPER_COLUMN_OF for m in methods) != len(PAPER_COLUMNS):
+        return None
+    out = {}
+    for task, row in rows.items():
+        means = {c: row["methods"][m]["score"]["mean"] for c, m in columns.items()}
+        if task not in PAPER_TABLE or any(v is None for v in means.values()):
+            continue
+        leader = max(means, key=means.get)
+        above = all(means[c] > means["mppi"] for c in DIFFUSION_COLUMNS)
+        matches = leader in paper_leaders(task)
+        out[task] = {
+            "leader": columns[leader],
+            "paper_leaders": list(paper_leaders(task)),
+            "leader_matches": matches,
+            "diffusion_above_mppi": above,
+            "matches": matches and above,
+        }
+    return {
+        "columns": columns,
+        "rows": out,
+        "matching_rows": sum(r["matches"] for r in out.values()),
+        "rows_compared": len(out),
+    }
+
+
+def ordering_markdown(check: dict | None, method_labels: dict, task_labels: dict) -> list[str]:
+    """``table1.md``'s lines comparing each row's ordering with the paper's (:func:`ordering_check`); none
+    without a check."""
+    if check is None or not check["rows"]:
+        return []
+    paper_labels = dict(PAPER_COLUMNS)
+    lines = [
+        "## Row orderings against the paper's",
+        "",
+        "Per row: which method has the highest mean (the paper's leader in brackets), and whether both diffusion "
+        "methods are above MPPI (as on every row of the paper's table). The paper's columns are "
+        + ", ".join(f"{paper_labels[c]}: {method_labels[m]}" for c, m in check["columns"].items())
+        + f". Rows ordered as in the paper: {check['matching_rows']} of {check['rows_compared']}.",
+        "",
+        "| Task | leader (paper's) | diffusion above MPPI | ordered as in the paper |",
+        "|---|---|---|---|",
+    ]
+    for task, r in check["rows"].items():
+        theirs = " or ".join(paper_labels[c] for c in r["paper_leaders"])
+        lines.append(
+            f"| {task_labels.get(task, task)} | {method_labels[r['leader']]} ({theirs}) | "
+            f"{'yes' if r['diffusion_above_mppi'] else 'no'} | {'yes' if r['matches'] else 'no'} |"
+        )
+    return lines
 
 
 def paper_record() -> dict:

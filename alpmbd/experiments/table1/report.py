@@ -16,7 +16,7 @@ from collections.abc import Iterable
 from alpmbd import methods as methods_lib
 from alpmbd.experiments.common import mean_std, t_interval
 from alpmbd.experiments.table1.config import Table1Config
-from alpmbd.experiments.table1.paper import paper_markdown
+from alpmbd.experiments.table1.paper import ordering_check, ordering_markdown, paper_markdown
 from alpmbd.tasks import brax_tasks
 
 
@@ -46,6 +46,20 @@ def task_labels(tasks: Iterable[str]) -> dict[str, str]:
     """``{task: label}`` from :data:`alpmbd.tasks.brax_tasks.TASK_SPECS`."""
     specs = brax_tasks.TASK_SPECS
     return {t: specs[t].label if t in specs else t for t in tasks}
+
+
+PROTOCOL_TEXT = {
+    "ours": "this library's baselines (CEM with the std adapted to its top 10%, MPPI at std 0.3) and VP-MBD with "
+    "the paper's Eq. 7 std.",
+    "paper": "as the MBD reference code runs it: its CEM (the mean of the top 10 samples, a fixed std 1.0), its "
+    "MPPI (a fixed std 1.0) and VP-MBD with its std sqrt(1 - abar).",
+}
+TEMPERATURE_SOURCE = {
+    "ours": "each task's own, chosen on seeds 100-104, see `docs/brax.md`",
+    "paper": "the MBD reference code's",
+}
+"""One sentence per protocol (:data:`~alpmbd.experiments.table1.config.PROTOCOLS`) for ``table1.md``, and where
+its temperatures come from."""
 
 
 def assemble(config: Table1Config, cells: dict) -> dict:
@@ -206,6 +220,21 @@ def _fmt(stats: dict) -> str:
     return f"{stats['mean']:.2f} ± {stats['std']:.2f}"
 
 
+def _temperatures_text(config: Table1Config, meta: dict, tasks: list[str], row_labels: dict) -> str:
+    """`` Temperatures: Ant 1, Hopper 0.1* (...)`` of the tasks ``meta["temperatures"]`` holds ("" without any):
+    a star marks a value set by ``--temperature``, the others are the protocol's."""
+    temperatures = meta.get("temperatures") or {}
+    per_task = dict(config.temperatures)
+    set_here = {t for t in tasks if config.temperature is not None or t in per_task}
+    known = [f"{row_labels[t]} {temperatures[t]:g}{'*' if t in set_here else ''}" for t in tasks if t in temperatures]
+    if not known:
+        return ""
+    star = "; * set by --temperature" if set_here else ""
+    protocol = TEMPERATURE_SOURCE[config.protocol] if set(tasks) - set_here else ""
+    note = "; ".join(x for x in (f"the protocol's: {protocol}" if protocol else "", star.removeprefix("; ")) if x)
+    return f" Temperatures: {', '.join(known)} ({note})."
+
+
 def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
     """``table1.md``: our table (bold = best mean per row at 2 decimals), timings, the paper's table."""
     b = config.budget
@@ -216,6 +245,9 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
     sep = "|---" * (len(config.methods) + 2) + "|"
     lines = [
         "# Table I: per-step reward of open-loop trajectory optimization on Brax",
+        "",
+        f"Protocol `{config.protocol}`: {PROTOCOL_TEXT[config.protocol]}"
+        + _temperatures_text(config, meta, tasks, row_labels),
         "",
         f"Measured by `alpmbd table1` ({config.scale} scale): N = {b.num_samples} samples, T = {b.T} levels "
         f"({b.T - 1} iterations), H = {b.horizon}, the same for every method; mean ± std over "
@@ -302,6 +334,8 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
             lines[-1] += f" Machines that solved them: {_fmt_counts(meta['cells_machines'])}."
         if meta.get("cells_code_revisions"):
             lines[-1] += f" Code revisions that solved them: {_fmt_revisions(meta['cells_code_revisions'])}."
+    ordering = ordering_check(rows, config.methods)
+    lines += ["", *ordering_markdown(ordering, labels, row_labels)] if ordering and ordering["rows"] else []
     lines += ["", *paper_markdown()]
     return "\n".join(lines) + "\n"
 

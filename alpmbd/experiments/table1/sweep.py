@@ -19,7 +19,7 @@ from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.table1 import cells as cells_lib
 from alpmbd.experiments.table1.config import Table1Config
 from alpmbd.experiments.table1.figures import plot_convergence, render_cells
-from alpmbd.experiments.table1.paper import paper_record
+from alpmbd.experiments.table1.paper import ordering_check, paper_record
 from alpmbd.experiments.table1.report import (
     assemble,
     cell_machines,
@@ -27,6 +27,7 @@ from alpmbd.experiments.table1.report import (
     code_revisions,
     format_markdown,
     method_labels,
+    method_order,
     task_labels,
 )
 from alpmbd.experiments.table1.runner import Runner, run_cell_unit
@@ -146,11 +147,13 @@ def run(
         "cells_rerun_unreadable": unreadable,
         "cells_rerun_stale_format": stale,
         "result_format": cells_lib.RESULT_FORMAT,
+        "temperatures": {t: config.temperature_of(tasks[t]) for t in config.tasks},
         "executor": executor.describe(),
         "sweep_wall_s": time.perf_counter() - start,
     }
     payload = {
         "experiment": "table1",
+        "protocol": config.protocol,
         "scale": config.scale,
         "budget": dataclasses.asdict(budget),
         "tasks": list(config.tasks),
@@ -160,6 +163,7 @@ def run(
         "seed_range": [config.first_seed, config.first_seed + config.seeds],
         "rows": rows,
         "paper": paper_record(),
+        "ordering_against_paper": ordering_check(rows, method_order(config.methods)),
         "files": files,
     } | meta
     if config.render:
@@ -215,29 +219,36 @@ def _version(package: str) -> str | None:
 
 
 def _sweep_identity(record: dict) -> dict:
-    """What two sweeps into one folder must share: the budget, backend, temperature, each method's parameters."""
+    """What two sweeps into one folder must share (cell files are named by task, method and seed only): the
+    protocol, budget, backend, temperature override, each task's temperature and each method's parameters."""
     cfg = record["config"]
-    identity = {"budget": {k: record["budget"][k] for k in ("num_samples", "T", "horizon")}}
-    return identity | {k: cfg[k] for k in ("backend", "temperature")} | {"methods": record["methods"]}
+    identity = {"protocol": cfg.get("protocol", cells_lib.LEGACY_PROTOCOL)}
+    identity |= {"budget": {k: record["budget"][k] for k in ("num_samples", "T", "horizon")}}
+    identity |= {k: cfg[k] for k in ("backend", "temperature")}
+    return identity | {
+        "methods": record["methods"],
+        "tasks": {t: v["temperature"] for t, v in record.get("tasks", {}).items()},
+    }
 
 
 def check_same_sweep(path: Path, record: dict) -> None:
     """Refuse (one sentence) when ``path`` holds a ``config.json`` of another sweep than ``record``.
 
-    Another sweep: another budget, backend or temperature override, or other parameters
-    for a method both sweeps run. An unreadable or missing file is no sweep.
+    Another sweep: another protocol, budget, backend or temperature override, another temperature for a
+    task both sweeps run, or other parameters for a method both run. An unreadable or missing file is no sweep.
     """
     try:
         old_identity = _sweep_identity(io.read_json(path))
-        old_methods = dict(old_identity.pop("methods"))
+        old_methods, old_tasks = dict(old_identity.pop("methods")), dict(old_identity.pop("tasks"))
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return  # no (readable) earlier config: nothing to protect
     new_identity = _sweep_identity(record)
-    new_methods = new_identity.pop("methods")
+    new_methods, new_tasks = new_identity.pop("methods"), new_identity.pop("tasks")
     diffs = [f"{k}: {old_identity[k]} -> {new_identity[k]}" for k in new_identity if old_identity[k] != new_identity[k]]
     diffs += [f"{m}: {old_methods[m]} -> {p}" for m, p in new_methods.items() if old_methods.get(m, p) != p]
+    diffs += [f"{t} temperature: {old_tasks[t]} -> {v}" for t, v in new_tasks.items() if old_tasks.get(t, v) != v]
     if diffs:
         raise validation.InputError(
-            f"{path.parent} holds a table1 sweep with another budget or method parameters ({', '.join(diffs)}); "
-            "use another --out."
+            f"{path.parent} holds a table1 sweep with another protocol, budget, temperature or method parameters "
+            f"({', '.join(diffs)}); use another --out."
         )

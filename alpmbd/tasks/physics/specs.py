@@ -12,7 +12,7 @@ plus one line::
 
 The six built-in tasks come first, in the paper's row order (ant, hopper, halfcheetah,
 walker2d, reacher, pusher): default backend ``positional`` (``generalized`` for pusher),
-temperature 0.1 (0.4 for halfcheetah; 1.0 for reacher and pusher), Brax's own environments
+temperature 1.0 for ant, reacher and pusher, 0.1 for hopper, halfcheetah and walker2d, Brax's own environments
 (:class:`~alpmbd.tasks.physics.brax_envs.Hopper` and
 :class:`~alpmbd.tasks.physics.brax_envs.Walker2d` are ours on Brax's ``hopper.xml``/``walker2d.xml``).
 
@@ -22,9 +22,11 @@ run and stay finite on ``positional`` and ``generalized``; each uses the faster 
 Brax retunes its timestep and gears for it), ``pusher`` ``generalized`` (Brax's default for
 it; on ``positional`` Brax needs 50 physics steps of 1 ms per action instead of 5 of 10 ms of
 simulated time).
-MBD gives no temperature for ``reacher``/``pusher``; both rewards carry a quadratic control
-cost, and they use 1.0 instead of MBD's default 0.1, measured better at the quick budget
-for every softmax method (``docs/brax.md``).
+The temperatures were chosen on seeds 100-104, which no table reports, from the grid 0.1, 0.3, 1, 3
+at the quick budget on ``mujoco`` (``studies/table1/run_temperature_study.sh``; the choice and its rule are in
+``results/table1-temperatures/choice.json``, which ``tests/test_table1.py`` holds these values to). The MBD
+reference code's own (ant 0.1, halfcheetah 0.4, hopper and walker2d 0.1, else 0.1) are Table I's ``paper``
+protocol (:data:`alpmbd.experiments.table1.config.REFERENCE_TEMPERATURES`).
 
 ``TABLE_TASKS`` (the registry's order: the six built-ins in the paper's row order, then
 registered tasks in the order they were registered) and ``TASKS`` (alphabetical) are
@@ -96,7 +98,8 @@ class BraxTaskSpec:
       backend: the Brax physics pipeline it runs on unless overridden (one of :data:`BACKENDS`).
       temperature: normalized-softmax temperature ``lambda`` of the MBD methods and MPPI on it (> 0).
       make_env: ``make_env(backend) -> PipelineEnv``, the Brax environment on that backend.
-      temperature_source: ``"MBD"`` (the MBD reference's value) or ``"ours"`` (measured, ``docs/brax.md``).
+      temperature_source: ``"MBD"`` (the MBD reference's value) or ``"ours"`` (chosen by measurement; the six
+        built-in tasks': on seeds 100-104, ``docs/brax.md``).
       mujoco: what the ``mujoco`` backend needs (:class:`MujocoSpec`); None: the task has no ``mujoco`` backend.
     """
 
@@ -126,19 +129,19 @@ _TORSO_RESET = NoisyReset(5e-3, 5e-3)  # our TorsoEnv's
 _BRAX_RESET = NoisyReset(0.1, 0.1, qd_normal=True)  # Brax's ant and halfcheetah: uniform q, normal qd noise
 _BUILTIN_SPECS = (
     BraxTaskSpec(
-        "ant", "Ant", "positional", 0.1, brax_envs.brax_env("ant"),
+        "ant", "Ant", "positional", 1.0, brax_envs.brax_env("ant"), "ours",
         mujoco=MujocoSpec("ant.xml", "forward", _BRAX_RESET, healthy=True),
     ),
     BraxTaskSpec(
-        "hopper", "Hopper", "positional", 0.1, brax_envs.hopper,
+        "hopper", "Hopper", "positional", 0.1, brax_envs.hopper, "ours",
         mujoco=MujocoSpec("hopper.xml", "torso", _TORSO_RESET),
     ),
     BraxTaskSpec(
-        "halfcheetah", "HalfCheetah", "positional", 0.4, brax_envs.brax_env("halfcheetah"),
+        "halfcheetah", "HalfCheetah", "positional", 0.1, brax_envs.brax_env("halfcheetah"), "ours",
         mujoco=MujocoSpec("half_cheetah.xml", "forward", _BRAX_RESET),
     ),
     BraxTaskSpec(
-        "walker2d", "Walker2D", "positional", 0.1, brax_envs.walker2d,
+        "walker2d", "Walker2D", "positional", 0.1, brax_envs.walker2d, "ours",
         mujoco=MujocoSpec("walker2d.xml", "torso", _TORSO_RESET),
     ),
     BraxTaskSpec(
