@@ -184,7 +184,7 @@ def test_sweep_resumes_and_reproduces_cells_bit_for_bit(runner, tmp_path):
     assert json.loads((tmp_path / "config.json").read_text())["budget"]["num_samples"] == BUDGETS["hopper"][0]
 
     other = table1.Table1Config(tasks=("hopper",), methods=("lp",), seeds=1, num_samples=8, T=3, horizon=5)
-    with pytest.raises(InputError, match="another budget"):
+    with pytest.raises(InputError, match=r"another protocol, budget, .*\(budget: "):
         table1.run(other, tmp_path, progress=False, runner=runner)
 
 
@@ -265,7 +265,10 @@ print(json.dumps({{"devices": len(jax.devices()), "rewards": np.asarray(rewards)
     [
         (lambda: brax_tasks.make_task("humanoid"), "task must be one of ant, halfcheetah"),
         (lambda: brax_tasks.make_task("hopper", backend="bullet"), "backend must be one of positional"),
-        (lambda: table1.Table1Config(methods=("lp", "ppo")), "method must be one of cem, mppi, vp, lp"),
+        (
+            lambda: table1.Table1Config(methods=("lp", "ppo")),
+            "method must be one of cem, cem-ref, mppi, mppi-ref, vp, vp-ref, lp;",
+        ),
         (lambda: table1.Table1Config(scale="huge"), "scale must be one of quick, paper"),
         (lambda: table1.Table1Config(seeds=0), "seeds must be an integer >= 1, got 0."),
         (lambda: table1.Table1Config(T=1), "T must be an integer >= 2, got 1."),

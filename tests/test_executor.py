@@ -226,6 +226,6 @@ def test_a_lost_worker_is_retried_and_a_failing_unit_fails_once_after_the_others
     )
     submitted = []
     monkeypatch.setattr(executor, "run_units", lambda *a: submitted.append(a))
-    with pytest.raises(InputError, match="holds a table1 sweep with another budget"):
+    with pytest.raises(InputError, match="holds a table1 sweep with another protocol, budget"):
         table1.run(config, tmp_path / "t1", progress=False, executor=ON_RAY)
     assert submitted == [] and not (tmp_path / "t1" / "cells").exists()

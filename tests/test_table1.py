@@ -574,16 +574,16 @@ def test_the_tasks_temperatures_are_the_ones_chosen_on_seeds_that_are_not_report
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    folder = root / "results" / "table1-temperatures"
-    committed = json.loads((folder / "choice.json").read_text())
     spec = importlib.util.spec_from_file_location("choose_temperatures", root / "studies/table1/choose_temperatures.py")
     chooser = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(chooser)
-    again = chooser.choose(folder)  # the rule, applied again to the committed records
-    assert again == committed
-    assert committed["seeds"] == list(range(100, 105)) and not set(committed["seeds"]) & set(range(5))
-    for task, row in committed["tasks"].items():
-        means = {float(lam): v["mean"] for lam, v in row["by_temperature"].items() if v["mean"] is not None}
-        assert row["chosen"] == max(means, key=means.get) and len(means) == len(committed["grid"])
-        assert brax_tasks.TASK_SPECS[task].temperature == row["chosen"]
-    assert set(committed["tasks"]) == set(PAPER_ORDER)
+    choice = chooser.choose(root / "results" / "table1-temperatures" / "cells.jsonl")  # the rule, on the records
+    assert choice["seeds"] == list(range(100, 105)) and not set(choice["seeds"]) & set(range(5))
+    assert choice["grid"] == [0.1, 0.3, 1.0, 3.0] and set(choice["tasks"]) == set(PAPER_ORDER)
+    for task, row in choice["tasks"].items():
+        means = {float(lam): v["mean"] for lam, v in row["by_temperature"].items()}
+        assert None not in means.values()  # every cell of the study is there and finite
+        assert row["chosen"] == max(means, key=means.get)
+        assert brax_tasks.TASK_SPECS[task].temperature == row["chosen"], task
+    table = chooser.markdown(choice)
+    assert f"| Ant | {choice['tasks']['ant']['by_temperature']['0.1']['mean']:.3f} (" in table

@@ -151,7 +151,10 @@ def test_blown_up_state_ends_the_episode_as_nonfinite():
         (lambda: vehicle.VehicleParams(accel_bounds=(1.0, -1.0)), "accel_bounds need low < high"),
         (lambda: TASK.reset(jnp.asarray([500.0, 0.0, 0.0, 1.0])), "initial pose [500.0, 0.0, 0.0, 1.0] is off the map"),
         (lambda: mpc.MPCConfig(horizon=0), "H (horizon) must be an integer >= 1, got 0"),
-        (lambda: vehicle_tracking.VehicleRunConfig(method="pid"), "method must be one of cem, mppi, vp, lp"),
+        (
+            lambda: vehicle_tracking.VehicleRunConfig(method="pid"),
+            "method must be one of cem, cem-ref, mppi, mppi-ref, vp, vp-ref, lp;",
+        ),
     ],
 )
 def test_bad_input_fails_early(make, message):

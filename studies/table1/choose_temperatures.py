@@ -1,11 +1,15 @@
-"""Pick each Table I task's temperature from the study's records (seeds 100-104, never reported).
+"""Table I's temperature study: its one book of records, and the rule that picks each task's temperature.
 
-Usage: ``python studies/table1/choose_temperatures.py results/table1-temperatures``
+Usage (from the repository root; ``run_temperature_study.sh`` calls all three)::
 
-Reads ``lambda<X>/records/cells.jsonl`` (one book per temperature, written by
-``run_temperature_study.sh``), and writes ``choice.json`` and ``choice.md`` beside them. The rule, per task:
-the temperature whose mean score over the softmax methods (MPPI, VP-MBD, LP-MBD) and the five seeds is the
-highest; a temperature with a missing or non-finite cell is no candidate.
+    python studies/table1/choose_temperatures.py unpack BOOK DIR   # BOOK's cells into DIR/lambda<X>/records
+    python studies/table1/choose_temperatures.py pack DIR BOOK     # DIR/lambda<X>/records into BOOK
+    python studies/table1/choose_temperatures.py choose BOOK       # the rule: prints the table and the choice
+
+The book holds every cell of the study (seeds 100-104, never reported), named
+``lambda<X>/<task>/<method>-seed<k>``. The rule, per task: the temperature whose mean score over the softmax
+methods (MPPI, VP-MBD, LP-MBD) and the five seeds is the highest; a temperature with a missing or
+non-finite cell is no candidate.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from alpmbd import io
+from alpmbd import records as books
 from alpmbd.experiments.table1 import cells as cells_lib
 from alpmbd.experiments.table1.report import task_labels, task_order
 
@@ -26,28 +30,48 @@ RULE = (
 )
 
 
-def _grid(folder: Path) -> dict[float, dict]:
-    books = {}
+def _split(name: str) -> tuple[str, str]:
+    """``("0.1", "ant/mppi-seed100")`` of ``"lambda0.1/ant/mppi-seed100"``."""
+    head, _, cell = name.partition("/")
+    return head.removeprefix("lambda"), cell
+
+
+def by_temperature(book: Path) -> dict[float, dict]:
+    """``{lambda: {cell name: compact record}}`` of the study's book, in increasing ``lambda``."""
+    grid: dict[float, dict] = {}
+    for name, record in books.read_book(book).items():
+        lam, cell = _split(name)
+        grid.setdefault(float(lam), {})[cell] = record
+    if not grid:
+        raise SystemExit(f"{book} holds no records: run studies/table1/run_temperature_study.sh first.")
+    return dict(sorted(grid.items()))
+
+
+def unpack(book: Path, folder: Path) -> None:
+    """Write the book's cells into ``folder/lambda<X>/records/cells.jsonl`` (the ``--records`` of each run)."""
+    for name, record in books.read_book(book).items():
+        lam, cell = _split(name)
+        books.put_record(folder / f"lambda{lam}" / "records" / cells_lib.COMPACT_BOOK, cell, record)
+
+
+def pack(folder: Path, book: Path) -> None:
+    """Put every ``folder/lambda<X>/records`` cell into the book (as ``lambda<X>/<cell name>``)."""
     for sub in sorted(folder.glob("lambda*")):
-        book = cells_lib.read_compact_book(sub / "records")
-        if book:
-            books[float(sub.name.removeprefix("lambda"))] = book
-    if not books:
-        raise SystemExit(f"{folder} holds no lambda*/records/cells.jsonl: run run_temperature_study.sh first.")
-    return dict(sorted(books.items()))
+        for cell, record in cells_lib.read_compact_book(sub / "records").items():
+            books.put_record(book, f"{sub.name}/{cell}", record)
 
 
-def choose(folder: Path) -> dict:
+def choose(book: Path) -> dict:
     """The choice as JSON: the rule, the grid, per task every temperature's means and the chosen one."""
-    books = _grid(folder)
-    tasks = task_order({r["key"]["task"] for book in books.values() for r in book.values()})
+    grid = by_temperature(book)
+    tasks = task_order({r["key"]["task"] for cells in grid.values() for r in cells.values()})
     out, revisions = {}, set()
     for task in tasks:
         per = {}
-        for lam, book in books.items():
+        for lam, cells in grid.items():
             scores = {}
             for m in METHODS:
-                recs = [book.get(cells_lib.cell_name(task, m, s)) for s in SEEDS]
+                recs = [cells.get(cells_lib.cell_name(task, m, s)) for s in SEEDS]
                 ok = all(r is not None and r["score"] is not None for r in recs)
                 scores[m] = statistics.fmean(r["score"] for r in recs) if ok else None
                 revisions |= {(r.get("code_revision") or {}).get("commit") for r in recs if r is not None}
@@ -60,7 +84,7 @@ def choose(folder: Path) -> dict:
         "rule": RULE,
         "seeds": list(SEEDS),
         "methods": list(METHODS),
-        "grid": list(books),
+        "grid": list(grid),
         "scale": "quick",
         "backend": "mujoco",
         "code_revisions": sorted(r for r in revisions if r),
@@ -69,12 +93,10 @@ def choose(folder: Path) -> dict:
 
 
 def markdown(choice: dict) -> str:
-    """``choice.md``: per task the mean score at every temperature (bold: chosen) and the chosen one."""
+    """The table of ``docs/brax.md``: per task the mean score at every temperature (bold: chosen)."""
     grid = choice["grid"]
     labels = task_labels(choice["tasks"])
     lines = [
-        "# Table I temperatures, chosen on seeds 100-104",
-        "",
         f"Rule: {choice['rule']}. Each entry: the mean over the three methods (MPPI / VP-MBD / LP-MBD in brackets).",
         "",
         "| Task | " + " | ".join(f"lambda = {g:g}" for g in grid) + " | chosen |",
@@ -95,11 +117,17 @@ def markdown(choice: dict) -> str:
 
 
 def main(argv: list[str]) -> int:
-    folder = Path(argv[1] if len(argv) > 1 else "results/table1-temperatures")
-    choice = choose(folder)
-    io.write_json(folder / "choice.json", choice)
-    io.write_text(folder / "choice.md", markdown(choice))
-    print(markdown(choice))
+    command, *paths = argv[1:] or ["choose", "results/table1-temperatures/cells.jsonl"]
+    if command == "unpack" and len(paths) == 2:
+        unpack(Path(paths[0]), Path(paths[1]))
+    elif command == "pack" and len(paths) == 2:
+        pack(Path(paths[0]), Path(paths[1]))
+    elif command == "choose" and len(paths) == 1:
+        choice = choose(Path(paths[0]))
+        print(markdown(choice), end="")
+        print("chosen: " + ", ".join(f"{t} {row['chosen']:g}" for t, row in choice["tasks"].items()))
+    else:
+        raise SystemExit(__doc__)
     return 0
 
 

@@ -10,7 +10,8 @@ has none): it was solved by code that may give other results (see :func:`scan_ce
 
 Layout: ``out/cells/<task>/<method>-seed<k>.json``. Compact records (to commit, see
 :func:`compact_record`) go into one book (:mod:`alpmbd.records`), ``records/cells.jsonl``,
-one record per cell named ``<task>/<method>-seed<k>``; a records folder written before the
+one record per cell named ``<task>/<method>-seed<k>`` (``<protocol>/<task>/<method>-seed<k>`` under a
+protocol other than ``ours``, so one book holds both protocols' cells); a records folder written before the
 book (the per-cell layout of ``out``) is read too.
 """
 
@@ -21,6 +22,10 @@ from pathlib import Path
 from alpmbd import io
 from alpmbd import records as books
 from alpmbd.experiments.table1.config import Table1Config
+
+LEGACY_PROTOCOL = "ours"
+"""The protocol of a cell whose key has none (written before keys held it): today's ``ours``."""
+
 
 RESULT_FORMAT = 1
 """Version of what a cell's result is, stored as ``result_format`` in every cell record.
@@ -86,18 +91,22 @@ COMPACT_BOOK = "cells.jsonl"
 """The book of compact cell records under a records folder."""
 
 
-def cell_name(task: str, method: str, seed: int) -> str:
-    """A cell's record name in the book of compact records: ``<task>/<method>-seed<k>``."""
-    return f"{task}/{method}-seed{seed}"
+def cell_name(task: str, method: str, seed: int, protocol: str = "ours") -> str:
+    """A cell's record name in the book of compact records: ``<task>/<method>-seed<k>`` under the protocol
+    ``ours`` (the names of books written before the protocol), ``<protocol>/<task>/<method>-seed<k>`` under
+    another, so that one book holds both protocols' cells of a budget and backend."""
+    name = f"{task}/{method}-seed{seed}"
+    return name if protocol == LEGACY_PROTOCOL else f"{protocol}/{name}"
+
+
+def key_name(key: dict) -> str:
+    """:func:`cell_name` of a cell's key (a key without ``protocol`` is :data:`LEGACY_PROTOCOL`'s)."""
+    return cell_name(key["task"], key["method"], key["seed"], key.get("protocol", LEGACY_PROTOCOL))
 
 
 def read_compact_book(records: Path) -> dict:
     """``{cell name: compact record}`` of the book under ``records`` (``{}`` without one)."""
     return books.read_book(Path(records) / COMPACT_BOOK)
-
-
-LEGACY_PROTOCOL = "ours"
-"""The protocol of a cell whose key has none (written before keys held it): today's ``ours``."""
 
 
 def stored_key(cell: dict) -> object:
@@ -122,7 +131,7 @@ def read_compact(records: Path, key: dict, book: dict | None = None) -> dict | N
     """
     required = tuple(k for k in REQUIRED_FIELDS if k not in COMPACT_DROPPED)
     book = read_compact_book(records) if book is None else book
-    cell = _usable(book.get(cell_name(key["task"], key["method"], key["seed"])), key, required)
+    cell = _usable(book.get(key_name(key)), key, required)
     if cell is None:
         cell = read_cell(cell_path(records, key["task"], key["method"], key["seed"]), key, required)
     return cell if cell is not None and is_current(cell) else None
@@ -131,9 +140,7 @@ def read_compact(records: Path, key: dict, book: dict | None = None) -> dict | N
 def write_compact(records: Path, record: dict) -> None:
     """Put a finished cell's compact record (:func:`compact_record`) into the book under ``records``."""
     key = record["key"]
-    books.put_record(
-        Path(records) / COMPACT_BOOK, cell_name(key["task"], key["method"], key["seed"]), compact_record(record)
-    )
+    books.put_record(Path(records) / COMPACT_BOOK, key_name(key), compact_record(record))
 
 
 def write_cell(out: Path, record: dict) -> Path:

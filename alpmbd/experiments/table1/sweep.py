@@ -113,7 +113,7 @@ def run(
         local = executor.kind == "local"
         units = [
             executor_lib.Unit(
-                cells_lib.cell_name(task_name, m, s),
+                cells_lib.cell_name(task_name, m, s, config.protocol),
                 runner.run_cell if local else run_cell_unit,
                 (config, task_name, m, s),
             )

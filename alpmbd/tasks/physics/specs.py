@@ -23,8 +23,9 @@ Brax retunes its timestep and gears for it), ``pusher`` ``generalized`` (Brax's 
 it; on ``positional`` Brax needs 50 physics steps of 1 ms per action instead of 5 of 10 ms of
 simulated time).
 The temperatures were chosen on seeds 100-104, which no table reports, from the grid 0.1, 0.3, 1, 3
-at the quick budget on ``mujoco`` (``studies/table1/run_temperature_study.sh``; the choice and its rule are in
-``results/table1-temperatures/choice.json``, which ``tests/test_table1.py`` holds these values to). The MBD
+at the quick budget on ``mujoco`` (``studies/table1/run_temperature_study.sh``; its records are
+``results/table1-temperatures/cells.jsonl``, to which ``tests/test_table1.py`` applies the rule again and holds
+these values). The MBD
 reference code's own (ant 0.1, halfcheetah 0.4, hopper and walker2d 0.1, else 0.1) are Table I's ``paper``
 protocol (:data:`alpmbd.experiments.table1.config.REFERENCE_TEMPERATURES`).
 
