@@ -587,3 +587,24 @@ def test_the_tasks_temperatures_are_the_ones_chosen_on_seeds_that_are_not_report
         assert brax_tasks.TASK_SPECS[task].temperature == row["chosen"], task
     table = chooser.markdown(choice)
     assert f"| Ant | {choice['tasks']['ant']['by_temperature']['0.1']['mean']:.3f} (" in table
+
+
+def test_one_book_of_records_holds_both_protocols_cells(tmp_path):
+    from alpmbd import records as books
+    from alpmbd.experiments.table1 import cells as cells_lib
+
+    ours_config = table1.Table1Config(tasks=("hopper",), seeds=1, num_samples=16, T=3)
+    paper_config = dataclasses.replace(ours_config, protocol="paper")
+    ours = _cell(ours_config, "hopper", "lp", 0, 0.25) | {"result_format": table1.RESULT_FORMAT}
+    paper_cell = _cell(paper_config, "hopper", "lp", 0, 0.5) | {"result_format": table1.RESULT_FORMAT}
+    cells_lib.write_compact(tmp_path, ours)
+    cells_lib.write_compact(tmp_path, paper_cell)
+    assert list(books.read_book(tmp_path / "cells.jsonl")) == ["hopper/lp-seed0", "paper/hopper/lp-seed0"]
+    assert cells_lib.read_compact(tmp_path, ours["key"])["score"] == 0.25
+    assert cells_lib.read_compact(tmp_path, paper_cell["key"])["score"] == 0.5
+    # a book written before keys held the protocol: its records are ours, found under their old names
+    legacy = {k: v for k, v in ours.items() if k not in cells_lib.COMPACT_DROPPED}
+    legacy["key"] = {k: v for k, v in ours["key"].items() if k != "protocol"}
+    books.put_record(tmp_path / "old" / "cells.jsonl", "hopper/lp-seed0", legacy)
+    assert cells_lib.read_compact(tmp_path / "old", ours["key"])["score"] == 0.25
+    assert cells_lib.read_compact(tmp_path / "old", paper_cell["key"]) is None
