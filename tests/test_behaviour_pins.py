@@ -11,6 +11,8 @@ result folder moves).
 from __future__ import annotations
 
 import dataclasses
+import itertools
+import json
 from pathlib import Path
 
 import pytest
@@ -31,7 +33,7 @@ TRAINING_RUNS = ROOT / "results/training"
 SHIPPED_RUN = ROOT / "alpmbd/policies/alp-tracks"
 """The run that made the shipped policy: its config, curve, policy and provenance."""
 TABLE1_QUICK_MUJOCO = ROOT / "results/table1-quick-mujoco"
-"""``alpmbd table1 --scale quick --backend mujoco``: ``config.json`` and ``table1.json`` (per-seed scores per row)."""
+"""``alpmbd table1 --scale quick --backend mujoco``: ``config.json`` and the compact records (``records/cells.jsonl``)."""
 TABLE2_S20 = ROOT / "results/table2-s20"
 """``alpmbd table2`` on track ``s`` with 20 seeds: ``config.json`` and ``table2.json`` (per-seed episodes per row)."""
 
@@ -107,27 +109,35 @@ def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
 
 
 def test_a_committed_table1_row_re_runs_to_its_recorded_scores(tmp_path):
-    # the Reacher row of the quick MuJoCo sweep (N = 192, T = 12, H = 50; MuJoCo's C engine): every method's
-    # 5 seeds, re-run by the sweep itself from the recorded configuration (10 to 15 s on a 2-core CPU); bit-identical
-    # on a 2-core Intel Xeon (recorded on an AMD EPYC; jax 0.10.2); rel 1e-6 leaves room for float32 rounding
+    # the Reacher row of the quick MuJoCo sweep (N = 192, T = 12, H = 50; MuJoCo's C engine, protocol ours): every
+    # method's 5 seeds, re-run by the sweep itself from the recorded configuration (10 to 15 s on a 2-core CPU),
+    # against the committed compact records; bit-identical on a 2-core Intel Xeon (recorded on an AMD EPYC; jax
+    # 0.10.2); rel 1e-6 leaves room for float32 rounding
     pytest.importorskip("mujoco")
     from alpmbd.experiments import table1
+    from alpmbd.experiments.table1 import cells as cells_lib
 
     fields = checkpoint.load_json(TABLE1_QUICK_MUJOCO / "config.json")["config"]
     config = table1.Table1Config(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
-    assert (config.backend, config.budget) == ("mujoco", table1.QUICK) and not config.render
+    assert (config.backend, config.budget, config.protocol) == ("mujoco", table1.QUICK, "ours") and not config.render
     config = dataclasses.replace(config, tasks=("reacher",))
-    then = checkpoint.load_json(TABLE1_QUICK_MUJOCO / "table1.json")["rows"]["reacher"]
-    now = table1.run(config, tmp_path / "table1", progress=False)["rows"]["reacher"]
-    assert list(now["methods"]) == list(then["methods"]) == list(config.methods)
-    for method, row in then["methods"].items():
-        assert now["methods"][method]["per_seed"] == pytest.approx(row["per_seed"], rel=1e-6), method
-        for stat in ("score", "best_sample_reward"):
-            assert now["methods"][method][stat]["mean"] == pytest.approx(row[stat]["mean"], rel=1e-6), (method, stat)
-            assert now["methods"][method][stat]["std"] == pytest.approx(row[stat]["std"], rel=1e-5), (method, stat)
-    assert now["best"] == then["best"]
-    assert now["zero_action"]["mean"] == pytest.approx(then["zero_action"]["mean"], rel=1e-6)
-    assert [(p["a"], p["b"], p["wins"]) for p in now["paired"]] == [(p["a"], p["b"], p["wins"]) for p in then["paired"]]
+    book = cells_lib.read_compact_book(TABLE1_QUICK_MUJOCO / "records")
+    then = {(t, m, s): book[cells_lib.cell_name(t, m, s)] for t, m, s in itertools.product(
+        config.tasks, config.methods, config.seed_range)}  # fmt: skip
+    now_cells = {}
+    payload = table1.run(config, tmp_path / "table1", progress=False)
+    for cell in then:
+        now_cells[cell] = json.loads(table1.cell_path(tmp_path / "table1", *cell).read_text())
+    for cell, record in then.items():
+        assert now_cells[cell]["key"] == record["key"], cell  # the same cell: protocol, temperature, budget
+        for field in ("score", "best_sample_reward", "zero_action_score"):
+            assert now_cells[cell][field] == pytest.approx(record[field], rel=1e-6), (cell, field)
+    now, recorded = payload["rows"]["reacher"], table1.assemble(config, then)["reacher"]
+    assert list(now["methods"]) == list(recorded["methods"]) == list(config.methods)
+    assert now["best"] == recorded["best"]
+    assert [(p["a"], p["b"], p["wins"]) for p in now["paired"]] == [
+        (p["a"], p["b"], p["wins"]) for p in recorded["paired"]
+    ]
 
 
 def test_a_committed_table2_re_runs_to_its_recorded_episodes(tmp_path):
