@@ -33,7 +33,7 @@ TRAINING_RUNS = ROOT / "results/training"
 SHIPPED_RUN = ROOT / "alpmbd/policies/alp-tracks"
 """The run that made the shipped policy: its config, curve, policy and provenance."""
 TABLE1_QUICK_MUJOCO = ROOT / "results/table1-quick-mujoco"
-"""``alpmbd table1 --scale quick --backend mujoco``: ``config.json`` and the compact records (``records/cells.jsonl``)."""
+"""``alpmbd table1 --scale quick --backend mujoco``: ``config.json`` and the compact records (``records/``)."""
 TABLE2_S20 = ROOT / "results/table2-s20"
 """``alpmbd table2`` on track ``s`` with 20 seeds: ``config.json`` and ``table2.json`` (per-seed episodes per row)."""
 
