@@ -15,8 +15,7 @@ PAPER_SOURCE = f"{PAPER_TITLE}, Table I (5 seeds; the same T, H and N for every 
 
 PAPER_COLUMNS = (("cem", "CEM"), ("mppi", "MPPI"), ("vp", "VP-MBD"), ("lp", "LP-MBD"))
 """The paper's columns: ``(method name, the paper's label)``, in the paper's order."""
-PAPER_COLUMN_OF = {"cem": "cem", "cem-ref": "cem", "mppi": "mppi", "mppi-ref": "mppi", "vp": "vp", "vp-ref": "vp"}
-PAPER_COLUMN_OF["lp"] = "lp"
+PAPER_COLUMN_OF = {m: column for column in ("cem", "mppi", "vp") for m in (column, f"{column}-ref")} | {"lp": "lp"}
 """The paper's column a registered method stands for (ours or the MBD reference code's variant)."""
 DIFFUSION_COLUMNS = ("vp", "lp")
 """The paper's diffusion columns (each above MPPI on every row of the paper's table)."""
@@ -94,12 +93,12 @@ def ordering_check(rows: dict, methods) -> dict | None:
         means = {c: row["methods"][m]["score"]["mean"] for c, m in columns.items()}
         if task not in PAPER_TABLE or any(v is None for v in means.values()):
             continue
-        leader = max(means, key=means.get)
+        leader, theirs = max(means, key=means.get), paper_leaders(task)
         above = all(means[c] > means["mppi"] for c in DIFFUSION_COLUMNS)
-        matches = leader in paper_leaders(task)
+        matches = leader in theirs
         out[task] = {
             "leader": columns[leader],
-            "paper_leaders": list(paper_leaders(task)),
+            "paper_leaders": list(theirs),
             "leader_matches": matches,
             "diffusion_above_mppi": above,
             "matches": matches and above,

@@ -229,10 +229,9 @@ def _temperatures_text(config: Table1Config, meta: dict, tasks: list[str], row_l
     known = [f"{row_labels[t]} {temperatures[t]:g}{'*' if t in set_here else ''}" for t in tasks if t in temperatures]
     if not known:
         return ""
-    star = "; * set by --temperature" if set_here else ""
-    protocol = TEMPERATURE_SOURCE[config.protocol] if set(tasks) - set_here else ""
-    note = "; ".join(x for x in (f"the protocol's: {protocol}" if protocol else "", star.removeprefix("; ")) if x)
-    return f" Temperatures: {', '.join(known)} ({note})."
+    notes = [f"the protocol's: {TEMPERATURE_SOURCE[config.protocol]}"] if set(tasks) - set_here else []
+    notes += ["* set by --temperature"] if set_here else []
+    return f" Temperatures: {', '.join(known)} ({'; '.join(notes)})."
 
 
 def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
@@ -334,8 +333,8 @@ def format_markdown(config: Table1Config, rows: dict, meta: dict) -> str:
             lines[-1] += f" Machines that solved them: {_fmt_counts(meta['cells_machines'])}."
         if meta.get("cells_code_revisions"):
             lines[-1] += f" Code revisions that solved them: {_fmt_revisions(meta['cells_code_revisions'])}."
-    ordering = ordering_check(rows, config.methods)
-    lines += ["", *ordering_markdown(ordering, labels, row_labels)] if ordering and ordering["rows"] else []
+    if ordering := ordering_markdown(ordering_check(rows, config.methods), labels, row_labels):
+        lines += ["", *ordering]
     lines += ["", *paper_markdown()]
     return "\n".join(lines) + "\n"
 
