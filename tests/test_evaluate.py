@@ -261,7 +261,10 @@ def bad_track_file(tmp_path) -> str:
         (["evaluate", "--policy", "no/such/policy"], "policy folder no/such/policy does not exist"),
         (["evaluate", "--policy", "POLICY", "--observation", "preview"], "differs from the observation 'paper'"),
         (["evaluate", "--policy", "POLICY", "--T", "5"], "apply to --method, not --policy"),
-        (["evaluate", "--method", "lp", "--guard"], "--guard applies to --policy, not to --method or --oracle."),
+        (
+            ["evaluate", "--method", "lp", "--guard"],
+            "--guard applies to --policy on the vehicle task, not to --method or --oracle.",
+        ),
         (["evaluate", "--policy", "POLICY", "--best-of", "3"], "--best-of applies to --method, not to --policy"),
         (["evaluate", "--method", "lp", "--best-of", "1"], "best-of k must be an integer >= 2, got 1."),
         (["evaluate", "--method", "lp", "--oracle"], "exactly one of --policy DIR, --method"),

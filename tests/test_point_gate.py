@@ -136,3 +136,33 @@ def test_the_common_drive_loop_runs_any_task_until_done():
     assert np.all(arrays["T"] == 8) and np.all(arrays["latency_ms"] > 0)
     assert arrays["x"][-1] >= TASK.wall_x > arrays["x"][-2]
     assert controller.trace_count == 1
+
+
+def test_a_guard_in_the_training_env_counts_its_fallback_levels_in_the_compute_penalty():
+    from alpmbd.adaptive.distributions import ScheduleAction
+    from alpmbd.experiments.train_config import TrainConfig
+
+    space = ALPSpace(T_min=2, T_max=8, sigma_init=1.0)
+    mpc_config = mpc.MPCConfig(horizon=10, sampler=sampler.SamplerConfig(num_samples=16))
+    action = ScheduleAction(jnp.int32(2), jnp.zeros((1,), jnp.float32))  # T = 4
+    plain, never, always = (
+        SchedulerEnv(TASK, mpc_config, space, w_T=1.0, guard=g)
+        for g in (None, mpc.Guard(-1e9, 3, LPSchedule(0.5)), mpc.Guard(1e9, 3, LPSchedule(0.5)))
+    )
+    state = plain.reset(jax.random.key_data(jax.random.key(3)))
+    _, t_plain = plain.step(state, action)
+    _, t_never = never.step(state, action)
+    _, t_always = always.step(state, action)
+    assert int(t_plain.T) == 4
+    # a guard that does not fire changes nothing; one that fires pays for T + 3 levels over T_max = 8
+    assert float(t_never.reward) == float(t_plain.reward)
+    assert float(t_plain.task_reward - t_plain.reward) == pytest.approx(4 / 8, rel=1e-6)
+    assert float(t_always.task_reward - t_always.reward) == pytest.approx(7 / 8, rel=1e-6)
+    # the training config builds the env with evaluate's guard, and refuses a bad one in one sentence
+    env, _ = TrainConfig(task="point-gate", guard=True, guard_T=5, guard_sigma_max=0.4).build()
+    assert env.guard == mpc.Guard(-1.5, 5, LPSchedule(0.4))
+    assert TrainConfig(task="point-gate").build()[0].guard is None
+    with pytest.raises(InputError, match="the guard's T must be an integer >= 2, got 1"):
+        TrainConfig(task="point-gate", guard=True, guard_T=1)
+    round_trip = TrainConfig.from_dict(TrainConfig(task="point-gate", guard=True).to_dict())
+    assert round_trip.training_guard() == mpc.Guard(-1.5, 25, LPSchedule(0.8))

@@ -93,18 +93,7 @@ def test_a_fixed_method_on_a_registered_task_drives_the_episodes_evaluate_says(t
     from alpmbd.evaluation import task_evaluation
     from alpmbd.experiments import evaluate
 
-    config = evaluate.EvaluateConfig(
-        task="point-gate",
-        task_options=(("max_steps", "15"),),
-        method="lp",
-        T=3,
-        sigma_max=1.0,
-        episodes=3,
-        num_samples=8,
-        horizon=6,
-        temperature=0.1,
-        seed=4,
-    )
+    config = _gate_config(task_options=(("max_steps", "15"),), seed=4)
     summary = evaluate.run(config, tmp_path / "out", progress=False)
     records = json.loads((tmp_path / "out" / "episodes.json").read_text())["episodes"]
     assert summary["task"] == "point-gate" and [r["episode"] for r in records] == [0, 1, 2]
@@ -125,7 +114,6 @@ def test_a_fixed_method_on_a_registered_task_drives_the_episodes_evaluate_says(t
 @pytest.mark.parametrize(
     "kwargs, words",
     [
-        ({"guard": True}, "--guard applies to the vehicle task, not to task 'point-gate'"),
         ({"seeds": 2}, "--seeds applies to the vehicle task"),
         ({"episodes": 0}, "episodes must be"),
     ],
@@ -137,3 +125,72 @@ def test_vehicle_only_evaluation_flags_are_refused_for_another_task(kwargs, word
         evaluate.EvaluateConfig(task="point-gate", method="lp", **kwargs)
     with pytest.raises(InputError, match="--task-option applies to a non-vehicle --task"):
         evaluate.EvaluateConfig(method="lp", task_options=(("max_steps", "3"),))
+
+
+def _gate_config(**kwargs):
+    from alpmbd.experiments import evaluate
+
+    common = dict(
+        task="point-gate",
+        task_options=(("max_steps", "12"),),
+        method="lp",
+        T=3,
+        sigma_max=1.0,
+        episodes=3,
+        num_samples=8,
+        horizon=6,
+        temperature=0.1,
+        seed=2,
+    )
+    return evaluate.EvaluateConfig(**(common | kwargs))
+
+
+def test_a_guard_on_a_fixed_method_of_another_task_counts_its_fallback_levels(tmp_path):
+    import numpy as np
+
+    from alpmbd import mpc, sampler, schedules
+    from alpmbd.evaluation import task_evaluation
+    from alpmbd.experiments import evaluate
+
+    plain = evaluate.run(_gate_config(), tmp_path / "plain", progress=False)
+    never = evaluate.run(_gate_config(guard=True, guard_threshold=-1e9), tmp_path / "never", progress=False)
+    always = evaluate.run(
+        _gate_config(guard=True, guard_threshold=1e9, guard_T=4, guard_sigma_max=0.5),
+        tmp_path / "always",
+        progress=False,
+    )
+    rows = {
+        n: json.loads((tmp_path / n / "episodes.json").read_text())["episodes"] for n in ("plain", "never", "always")
+    }
+    # a guard that never fires changes nothing: the same rewards to the bit, no extra levels
+    assert [r["reward"] for r in rows["never"]] == [r["reward"] for r in rows["plain"]]
+    assert never["summary"]["mean_T"] == 3.0 and never["summary"]["guard_fire_rate"] == 0.0
+    assert plain["summary"]["guard_fire_rate"] == 0.0 and plain["scheduler"].get("guard") is None
+    # one that always fires solves again at every step: 3 + 4 levels per step, recorded with its settings
+    assert always["summary"]["mean_T"] == 7.0 and always["summary"]["guard_fire_rate"] == 1.0
+    assert always["scheduler"]["guard"] == {"threshold": 1e9, "T": 4, "schedule": "lp", "sigma_max": 0.5}
+    assert 0.0 < always["summary"]["fallback_rate"] <= 1.0
+    # and its episodes are the ones mpc.run_scheduled_episode drives with that guard
+    task = registry.make_task("point-gate", {"max_steps": 12})
+    starts, keys = task_evaluation.episode_keys(2, 3)
+    config = mpc.MPCConfig(horizon=6, sampler=sampler.SamplerConfig(num_samples=8, temperature=0.1))
+    guard = mpc.Guard(1e9, 4, schedules.LPSchedule(0.5))
+    choose = lambda state, k: (3, schedules.LPSchedule(1.0))  # noqa: E731
+    for i in range(3):
+        episode = mpc.run_scheduled_episode(task, config, keys[i], task.random_start(starts[i]), 12, choose, guard)
+        reward = float(np.sum(np.asarray(episode.metrics.reward)[np.asarray(episode.valid)]))
+        assert rows["always"][i]["reward"] == pytest.approx(reward, rel=1e-5, abs=1e-5)
+        assert rows["always"][i]["fallback_rate"] == pytest.approx(float(np.mean(np.asarray(episode.info.fallback))))
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"method": None, "T": None, "sigma_max": None, "oracle": True, "guard": True}, "not to --oracle"),
+        ({"guard": True, "best_of": 2}, "--guard applies to one solve per step, not to --best-of."),
+        ({"guard": True, "guard_T": 1}, "the guard's T must be an integer >= 2"),
+    ],
+)
+def test_a_guard_on_another_task_is_refused_where_it_does_not_apply(kwargs, words):
+    with pytest.raises(InputError, match=words):
+        _gate_config(**kwargs)

@@ -108,6 +108,14 @@ def test_the_feasibility_checker_fails_on_a_blocked_scenario_and_passes_every_ge
         assert all(traffic.check_feasible(s) is None for s in bank)
     assert traffic.scenario_set("val", 3) == traffic.scenario_set("val", 3)  # deterministic
     assert traffic.scenario_set("val", 4)[1].vehicles != traffic.scenario_set("test", 4)[1].vehicles
+    # the fresh sealed sets: their own seeds (no scenario of test or ood again), ood2 from the shifted ranges
+    assert traffic.scenario_set("test2", 4)[1].vehicles != traffic.scenario_set("test", 4)[1].vehicles
+    ood2 = traffic.scenario_set("ood2", 4)
+    assert ood2[1].vehicles != traffic.scenario_set("ood", 4)[1].vehicles
+    assert ood2 == tuple(
+        dataclasses.replace(traffic.generate(60_000 + i, shifted=True), name=f"ood2-{i}") for i in range(4)
+    )
+    assert ood2 != tuple(dataclasses.replace(traffic.generate(60_000 + i), name=f"ood2-{i}") for i in range(4))
 
 
 def test_the_json_format_round_trips_and_its_errors_are_one_sentence(tmp_path):
@@ -173,7 +181,12 @@ def test_the_registry_builds_it_marks_the_sealed_sets_and_train_refuses_them():
     assert "opens the sealed set ood" in task_evaluation.sealed_notice(sealed)
     with pytest.raises(InputError, match="test is a sealed set: train on train"):
         TrainConfig(task="traffic", task_options=(("scenarios", "test"),))
-    with pytest.raises(InputError, match="scenarios must be train, val, test, ood or comma-separated .json"):
+    assert registry.make_task("traffic", {"count": "1", "scenarios": "ood2"}).sealed_set == "ood2"
+    with pytest.raises(InputError, match="test2 is a sealed set: train on train"):
+        TrainConfig(task="traffic", task_options=(("scenarios", "test2"),))
+    with pytest.raises(
+        InputError, match="scenarios must be train, val, test, ood, test2, ood2 or comma-separated .json"
+    ):
         registry.make_task("traffic", {"scenarios": "everything"})
 
 
@@ -289,6 +302,6 @@ def test_the_oracle_and_best_of_k_evaluate_on_traffic_with_the_oracles_own_sigma
         assert 2.0 <= r["mean_T"] <= 3.0
     best = oracle.best_of_scheduler("lp", 3, 2, {"sigma_max": 0.3}, 8, traffic.TEMPERATURE)
     out = task_evaluation.evaluate_task(short, best, 2, 0, 4, 2, progress=False)
-    assert [r["mean_T"] for r in out["episodes"]] == [3.0, 3.0]
+    assert [r["mean_T"] for r in out["episodes"]] == [6.0, 6.0]  # k T: both solves count, as on the vehicle
     with pytest.raises(InputError, match="oracle sigma_max"):
         EvaluateConfig(oracle=True, oracle_sigmas=(0.1, -1.0), task="traffic")

@@ -4,7 +4,8 @@ Works on any :class:`~alpmbd.tasks.base.SchedulableTask`. State ``s_t`` is the t
 state (plus the MPC warm start); the action ``a_t`` is a schedule action ``(t_index, z)``
 mapped by the action space to ``(T_t, schedule_t)``; the control ``u_t`` comes from one
 MPC solve with that schedule (its cost follows ``T_t``); the reward is the task's step
-reward and its compute-penalized form ``r - w_T * T / T_max`` (paper Eq. 12). Episodes
+reward and its compute-penalized form ``r - w_T * T / T_max`` (paper Eq. 12; with a guard, its
+fallback levels are added to ``T``). Episodes
 start at the task's ``random_start`` and reset automatically when they end, so many
 environments run side by side under ``vmap`` (Brax style: ``reset(key)`` /
 ``step(state, action)``). The task's per-step metrics pytree is passed through untouched
@@ -88,12 +89,16 @@ class SchedulerEnv:
       mpc_config: horizon and sampler of every solve.
       space: the action space (ALP or AVP).
       w_T: compute-penalty weight ``w_T >= 0``.
+      guard: an optional :class:`~alpmbd.mpc.Guard` applied after every solve
+        (:func:`alpmbd.mpc.guard_step`), so that the agent learns with the safety net it is run with;
+        its fallback levels count in the compute penalty, ``w_T (T + extra_T) / T_max``.
     """
 
     task: SchedulableTask
     mpc_config: mpc.MPCConfig
     space: Space
     w_T: float = 0.02
+    guard: mpc.Guard | None = None
 
     def __post_init__(self) -> None:
         if not (self.w_T >= 0):
@@ -126,8 +131,13 @@ class SchedulerEnv:
         T, schedule, clipped = self.space.to_schedule(action)
         k_solve, k_next, k_reset = jax.random.split(state.key, 3)
         u, full, info = mpc.plan_step(self.task, self.mpc_config, k_solve, state.task_state, state.plan, T, schedule)
+        if self.guard is not None:
+            u, full, info = mpc.guard_step(
+                self.task, self.mpc_config, self.guard, k_solve, state.task_state, state.plan, full, info
+            )
         task_state, metrics = self.task.step(state.task_state, u)
-        reward = metrics.reward - self.w_T * T.astype(jnp.float32) / self.space.T_max
+        levels = (T + info.extra_T).astype(jnp.float32)
+        reward = metrics.reward - self.w_T * levels / self.space.T_max
         ep_task = state.episode_task_return + metrics.reward
         ep_aug = state.episode_return + reward
         ep_steps = state.episode_steps + 1

@@ -48,6 +48,7 @@ class TaskPolicy:
     sampler: sampler.SamplerConfig
     meta: dict
     path: str
+    guard: mpc.Guard | None = None
 
     @property
     def label(self) -> str:
@@ -55,7 +56,7 @@ class TaskPolicy:
         return f"{self.policy.space.kind.upper()}-MBD"
 
     def describe(self) -> dict:
-        """JSON-able: kind, path, the policy's task, seed and iteration."""
+        """JSON-able: kind, path, the policy's task, seed and iteration, and its guard (None without one)."""
         m = self.meta
         return {
             "kind": "policy",
@@ -63,11 +64,49 @@ class TaskPolicy:
             "task": m.get("task"),
             "seed": m.get("seed"),
             "iteration": m.get("iteration"),
+            "guard": None if self.guard is None else self.guard.describe(),
         }
 
 
-def load_task_policy(path: str | Path, task_name: str, num_samples: int, temperature: float) -> TaskPolicy:
-    """The policy in ``path`` (a folder, or a packed one ``BOOK.jsonl#NAME``), trained on ``task_name``."""
+@dataclasses.dataclass(frozen=True)
+class GuardedFixed:
+    """A fixed method at its ``T`` with a :class:`~alpmbd.mpc.Guard`: the same ``(T, schedule)`` at every step,
+    and the guard's fallback solve where its plan looks bad. On a non-vehicle task, the comparator that says
+    what a guard alone buys, without a learned scheduler.
+
+    Attributes:
+      fixed: the fixed method (:func:`alpmbd.evaluation.episode_schedulers.fixed_scheduler`).
+      guard: the guard.
+    """
+
+    fixed: Any
+    guard: mpc.Guard
+
+    @property
+    def label(self) -> str:
+        """The method's display name, e.g. ``LP-MBD``."""
+        return self.fixed.label
+
+    @property
+    def method(self):
+        """The fixed method (its schedule and sampler settings)."""
+        return self.fixed.method
+
+    @property
+    def T(self) -> int:
+        """The fixed method's noise levels."""
+        return self.fixed.T
+
+    def describe(self) -> dict:
+        """The fixed method's description with ``guard`` added."""
+        return {**self.fixed.describe(), "guard": self.guard.describe()}
+
+
+def load_task_policy(
+    path: str | Path, task_name: str, num_samples: int, temperature: float, guard: mpc.Guard | None = None
+) -> TaskPolicy:
+    """The policy in ``path`` (a folder, or a packed one ``BOOK.jsonl#NAME``), trained on ``task_name``, with an
+    optional ``guard``."""
     from alpmbd import provenance, records
 
     book, name = records.split_ref(path)
@@ -75,7 +114,7 @@ def load_task_policy(path: str | Path, task_name: str, num_samples: int, tempera
         raise validation.InputError(f"policy folder {book} does not exist (or is not a folder).")
     policy, params, meta = load_policy(path, expect_task=task_name)
     config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
-    return TaskPolicy(policy, params, config, meta, provenance.portable_ref(path))
+    return TaskPolicy(policy, params, config, meta, provenance.portable_ref(path), guard)
 
 
 def build_task(name: str, options: dict, policy: TaskPolicy | None):
@@ -124,12 +163,20 @@ def episode_keys(seed: int, episodes: int) -> tuple[jax.Array, jax.Array]:
 
 
 @functools.lru_cache(maxsize=8)
-def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy | None, driver=None):
+def _runner(
+    task,
+    config: mpc.MPCConfig,
+    num_steps: int,
+    policy: SchedulerPolicy | None,
+    driver=None,
+    guard: mpc.Guard | None = None,
+):
     """``jit(vmap)``: ``(starts (B,), keys (B,), extra) -> per-episode outputs``; cached per setting.
 
     A start is a key for :meth:`random_start`, or an int32 index for a task with ``indexed_start``.
     ``driver`` is a scheduler that plans by itself (``plan_fn``: the plan oracle, best-of-K) or drives
-    whole episodes (``episode_fn``: the look-ahead oracle); then ``extra`` is empty.
+    whole episodes (``episode_fn``: the look-ahead oracle); then ``extra`` is empty. ``guard`` (a policy or
+    a fixed method) is applied after every solve (:func:`alpmbd.mpc.guard_step`).
     """
     start = task.indexed_start if indexed_starts(task) is not None else task.random_start
 
@@ -145,6 +192,8 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
             "steps": jnp.sum(valid).astype(jnp.int32),
             "collision_steps": jnp.int32(-1) if collision is None else jnp.sum(valid & collision).astype(jnp.int32),
             "T": result.info.T,
+            "extra_T": result.info.extra_T,
+            "fallback": result.info.fallback,
             "sigma_max": result.info.sigma_max,
             "valid": valid,
         }
@@ -166,7 +215,7 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
         def one(k_start, key, T, schedule):
             choose = lambda state, k: (T, schedule)  # noqa: E731
             state0 = start(k_start)
-            return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), state0)
+            return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose, guard), state0)
 
         return jax.jit(jax.vmap(one, in_axes=(0, 0, None, None)))
 
@@ -176,7 +225,7 @@ def _runner(task, config: mpc.MPCConfig, num_steps: int, policy: SchedulerPolicy
             return T, schedule
 
         state0 = start(k_start)
-        return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose), state0)
+        return reduce(mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose, guard), state0)
 
     return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
 
@@ -197,8 +246,10 @@ def evaluate_task(
     holds ``track_index`` (the episode's index, or its start's for a task with ``indexed_start``) and
     ``episode`` (its index), ``seed`` (plus the repeat ``i // num_starts`` for such a task),
     ``reward`` (summed; None when not finite),
-    ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` and
-    ``mean_sigma_max`` over its steps, and, for a task with ``episode_tags(state)`` (e.g. the traffic
+    ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` (every solve's
+    levels: a guard's fallback and best-of-K's other solves included) and ``mean_sigma_max`` over its steps,
+    ``guard_fire_rate`` and ``fallback_rate`` (the shares of steps where a guard fired, and where its plan was
+    applied; 0 without a guard), and, for a task with ``episode_tags(state)`` (e.g. the traffic
     scenario's kind), ``tags``: those scalars of the start state.
     """
     from tqdm import tqdm
@@ -212,7 +263,10 @@ def evaluate_task(
     sampler_config = scheduler.sampler if is_policy or drives else scheduler.method.config
     config = mpc.MPCConfig(horizon=horizon, sampler=sampler_config)
     num_steps = int(task.max_steps)
-    runner = _runner(task, config, num_steps, scheduler.policy if is_policy else None, scheduler if drives else None)
+    guard = getattr(scheduler, "guard", None)
+    runner = _runner(
+        task, config, num_steps, scheduler.policy if is_policy else None, scheduler if drives else None, guard
+    )
     if is_policy:
         extra: tuple = (scheduler.params,)
     elif drives:
@@ -236,6 +290,8 @@ def evaluate_task(
     records = []
     for i in range(episodes):
         valid = out["valid"][i]
+        levels = (out["T"][i] + out["extra_T"][i])[valid]
+        fired = (out["extra_T"][i][valid] > 0) if guard is not None else np.zeros(levels.shape, bool)
         records.append(
             {
                 "track_index": i if count is None else i % count,
@@ -244,8 +300,10 @@ def evaluate_task(
                 "reward": statistics.json_float(out["reward"][i]),
                 "steps": int(out["steps"][i]),
                 "collision_steps": None if out["collision_steps"][i] < 0 else int(out["collision_steps"][i]),
-                "mean_T": float(np.mean(out["T"][i][valid])) if valid.any() else None,
+                "mean_T": float(np.mean(levels)) if valid.any() else None,
                 "mean_sigma_max": statistics.json_float(np.mean(out["sigma_max"][i][valid])) if valid.any() else None,
+                "guard_fire_rate": float(np.mean(fired)) if valid.any() else 0.0,
+                "fallback_rate": float(np.mean(out["fallback"][i][valid])) if valid.any() else 0.0,
                 **({"tags": {k: v[i].item() for k, v in out["tags"].items()}} if out["tags"] else {}),
             }
         )
@@ -261,13 +319,14 @@ def evaluate_task(
 
 def summarize(records: list[dict]) -> dict:
     """Mean reward with its Student-t interval, worst episode, mean of the worst 10%, mean ``T`` and ``sigma_max``,
-    and the collision rate (None for a task without a ``collision`` metric)."""
+    the collision rate (None for a task without a ``collision`` metric) and the guard's mean fire and fallback
+    rates (None for records made before they were kept)."""
     rewards = [r["reward"] for r in records if r["reward"] is not None]
     tail = risk.episode_risk(records)
     collisions = [r["collision_steps"] for r in records if r["collision_steps"] is not None]
 
     def mean(key):
-        vals = [r[key] for r in records if r[key] is not None]
+        vals = [r.get(key) for r in records if r.get(key) is not None]
         return float(np.mean(vals)) if vals else None
 
     return {
@@ -279,6 +338,8 @@ def summarize(records: list[dict]) -> dict:
         "collision_rate": float(np.mean([c > 0 for c in collisions])) if collisions else None,
         "mean_T": mean("mean_T"),
         "mean_sigma_max": mean("mean_sigma_max"),
+        "guard_fire_rate": mean("guard_fire_rate"),
+        "fallback_rate": mean("fallback_rate"),
         "nonfinite_episodes": len(records) - len(rewards),
     }
 

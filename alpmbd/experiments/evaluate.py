@@ -198,14 +198,15 @@ def add_guard_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--guard",
         action="store_true",
-        help="a policy's guard: re-solve with LP-MBD (--guard-T, --guard-sigma-max) when the plan's planning "
-        "reward is below --guard-threshold, and apply the better plan [off]",
+        help="a guard on a policy (on a non-vehicle --task, also on a --method): re-solve with LP-MBD (--guard-T, "
+        "--guard-sigma-max) when the plan's planning reward is below --guard-threshold, and apply the better plan "
+        "[off]",
     )
     p.add_argument(
         "--guard-threshold",
         type=float,
         default=GUARD_THRESHOLD,
-        help=f"the guard's planning-reward threshold [{GUARD_THRESHOLD}, chosen on val]",
+        help=f"the guard's planning-reward threshold [{GUARD_THRESHOLD}, chosen on the vehicle's val]",
     )
     p.add_argument("--guard-T", type=int, default=GUARD_T, help=f"the guard's fallback T >= 2 [{GUARD_T}]")
     p.add_argument(

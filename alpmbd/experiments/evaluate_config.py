@@ -60,9 +60,9 @@ class EvaluateConfig:
       num_samples, horizon, temperature: the sampler (``N``, ``H``, ``lambda``).
       batch: episodes per compiled batch, >= 1.
       latency_calls: timed calls per ``T``, >= 20.
-      guard: ``policy`` only: the :class:`~alpmbd.mpc.Guard`: when the policy's plan has a
-        planning reward below ``guard_threshold``, re-solve with LP-MBD at ``guard_T`` and
-        ``guard_sigma_max`` and apply the better plan.
+      guard: the :class:`~alpmbd.mpc.Guard` of a ``policy`` (or, on a non-vehicle ``task``, of a
+        ``method``): when the plan has a planning reward below ``guard_threshold``, re-solve with
+        LP-MBD at ``guard_T`` and ``guard_sigma_max`` and apply the better plan.
       guard_threshold, guard_T, guard_sigma_max: the guard's settings (defaults: the ones
         chosen on ``val``, :data:`~alpmbd.evaluation.batched_episodes.GUARD_THRESHOLD`).
       best_of: ``method`` only: ``k >= 2`` solves per step, the best plan applied
@@ -79,8 +79,8 @@ class EvaluateConfig:
         gets the risk of this controller against it (:func:`alpmbd.evaluation.risk.compare`).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`); ``vehicle`` (default) runs on
         ``tracks``; another task on ``episodes`` starts of its own ``random_start``
-        (:mod:`alpmbd.evaluation.task_evaluation`), where ``tracks``, ``seeds``, ``observation``,
-        the guard and ``against`` do not apply.
+        (:mod:`alpmbd.evaluation.task_evaluation`), where ``tracks``, ``seeds``, ``observation``
+        and ``against`` do not apply.
       task_options: ``(KEY, value)`` options of a non-vehicle task (over a policy's recorded ones).
       imports: modules or ``.py`` files imported first (where outside tasks register themselves).
       episodes: a non-vehicle task's episodes, >= 1.
@@ -133,7 +133,6 @@ class EvaluateConfig:
         validation.check_int_at_least("episodes", self.episodes, 1)
         if self.task != registry.VEHICLE:
             vehicle_only = {
-                "--guard": self.guard,
                 "--against": bool(self.against),
                 "--observation": self.observation is not None,
                 "--seeds": self.seeds != 1,
@@ -183,7 +182,16 @@ class EvaluateConfig:
         validation.check_int_at_least("batch", self.batch, 1)
         validation.check_int_at_least("latency_calls", self.latency_calls, MIN_LATENCY_CALLS)
         if self.guard and self.policy is None:
-            raise validation.InputError("--guard applies to --policy, not to --method or --oracle.")
+            if self.task == registry.VEHICLE:
+                raise validation.InputError(
+                    "--guard applies to --policy on the vehicle task, not to --method or --oracle."
+                )
+            if self.method is None:
+                raise validation.InputError(
+                    f"--guard applies to --policy or --method on task {self.task!r}, not to --oracle."
+                )
+        if self.guard and self.best_of is not None:
+            raise validation.InputError("--guard applies to one solve per step, not to --best-of.")
         self.policy_guard()  # checks the guard's settings
         if self.method is not None:
             self.scheduler()  # checks the schedule parameters
@@ -217,7 +225,9 @@ class EvaluateConfig:
     def scheduler(self) -> Scheduler:
         """The scheduler this config names (a policy is loaded: InputError for a bad folder or observation)."""
         if self.task != registry.VEHICLE and self.policy is not None:
-            return task_evaluation.load_task_policy(self.policy, self.task, self.num_samples, self.temperature)
+            return task_evaluation.load_task_policy(
+                self.policy, self.task, self.num_samples, self.temperature, self.policy_guard()
+            )
         if self.policy is not None:
             return policy_scheduler(
                 self.policy, self.num_samples, self.temperature, self.observation, self.policy_guard()
@@ -233,4 +243,7 @@ class EvaluateConfig:
             return oracle_lib.best_of_scheduler(
                 self.method, T, self.best_of, params, self.num_samples, self.temperature
             )
-        return fixed_scheduler(self.method, T, params, self.num_samples, self.temperature)
+        fixed = fixed_scheduler(self.method, T, params, self.num_samples, self.temperature)
+        if self.guard:  # a non-vehicle task only (checked above)
+            return task_evaluation.GuardedFixed(fixed, self.policy_guard())
+        return fixed

@@ -8,11 +8,12 @@ import dataclasses
 import math
 from typing import Any
 
-from alpmbd import mpc, sampler, validation
+from alpmbd import mpc, sampler, schedules, validation
 from alpmbd.adaptive import ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
 from alpmbd.adaptive.spaces import Space, make_space, space_kinds
+from alpmbd.evaluation.episode_schedulers import GUARD_SIGMA_MAX, GUARD_T, GUARD_THRESHOLD
 from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
 
@@ -63,6 +64,10 @@ class TrainConfig:
       temperature: the sampler's weighting temperature.
       hidden: hidden widths of the actor and critic MLPs.
       checkpoint_every: iterations between checkpoints, >= 1.
+      guard: train with the :class:`~alpmbd.mpc.Guard` of ``guard_threshold``, ``guard_T`` and
+        ``guard_sigma_max`` (LP-MBD) after every solve, as ``alpmbd evaluate --guard`` runs it; its
+        fallback levels count in the compute penalty. Off by default.
+      guard_threshold, guard_T, guard_sigma_max: the guard's settings (defaults: ``evaluate``'s).
       ppo: the PPO hyperparameters (``ppo.seed`` is the run's seed).
     """
 
@@ -89,6 +94,10 @@ class TrainConfig:
     temperature: float = vehicle.TEMPERATURE
     hidden: tuple[int, ...] = (64, 64)
     checkpoint_every: int = 5
+    guard: bool = False
+    guard_threshold: float = GUARD_THRESHOLD
+    guard_T: int = GUARD_T
+    guard_sigma_max: float = GUARD_SIGMA_MAX
     ppo: ppo.PPOConfig = ppo.PPOConfig()
 
     def __post_init__(self) -> None:
@@ -129,6 +138,7 @@ class TrainConfig:
         if not self.w_T >= 0:
             raise validation.InputError(f"w_T must be >= 0, got {self.w_T}.")
         self.space()  # range checks of T_min/T_max
+        self.training_guard()  # checks the guard's settings
         self.start_distribution()
         PolicyConfig(hidden=tuple(self.hidden), obs_scale=vehicle.PAPER_SCALE)  # checks the widths
 
@@ -145,6 +155,13 @@ class TrainConfig:
             else {}
         )
         return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max, **extra)
+
+    def training_guard(self) -> mpc.Guard | None:
+        """The guard every training solve runs with, or None."""
+        if not self.guard:
+            return None
+        validation.check_positive("guard sigma_max", self.guard_sigma_max)
+        return mpc.Guard(float(self.guard_threshold), self.guard_T, schedules.LPSchedule(float(self.guard_sigma_max)))
 
     def start_distribution(self) -> vehicle.StartDistribution:
         """Where training episodes start."""
@@ -169,7 +186,7 @@ class TrainConfig:
             horizon=self.horizon,
             sampler=sampler.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature),
         )
-        env = SchedulerEnv(self.make_task(), mpc_config, self.space(), self.w_T)
+        env = SchedulerEnv(self.make_task(), mpc_config, self.space(), self.w_T, self.training_guard())
         return env, SchedulerPolicy(self.space(), self.policy_config())
 
     def to_dict(self) -> dict:

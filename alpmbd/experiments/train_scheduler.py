@@ -328,6 +328,10 @@ def _resume_conflicts(args: argparse.Namespace, config: TrainConfig) -> None:
         ("--ent-coef", "ent_coef", config.ppo.ent_coef),
         ("--gamma", "gamma", config.ppo.gamma),
         ("--reward-scale", "reward_scale", config.ppo.reward_scale),
+        ("--guard", "guard", config.guard),
+        ("--guard-threshold", "guard_threshold", config.guard_threshold),
+        ("--guard-T", "guard_T", config.guard_T),
+        ("--guard-sigma-max", "guard_sigma_max", config.guard_sigma_max),
     )
     for flag, attr, run_value in table:
         value = getattr(args, attr)
@@ -418,6 +422,10 @@ def _cmd(args: argparse.Namespace) -> int:
         sigma_init=base.sigma_init if args.sigma_init is None else args.sigma_init,
         sigma_low=base.sigma_low if args.sigma_range is None else args.sigma_range[0],
         sigma_high=base.sigma_high if args.sigma_range is None else args.sigma_range[1],
+        guard=bool(args.guard),
+        guard_threshold=base.guard_threshold if args.guard_threshold is None else args.guard_threshold,
+        guard_T=base.guard_T if args.guard_T is None else args.guard_T,
+        guard_sigma_max=base.guard_sigma_max if args.guard_sigma_max is None else args.guard_sigma_max,
         temperature=base.temperature if args.temperature is None else args.temperature,
         ppo=dataclasses.replace(base.ppo, **ppo_fields),
     )
@@ -498,6 +506,23 @@ def add_subcommand(subparsers) -> None:
         type=float,
         default=None,
         help="rewards times this before GAE, > 0: the critic's scale (the actor's advantages are normalized) [1.0]",
+    )
+    p.add_argument(
+        "--guard",
+        action="store_const",
+        const=True,
+        default=None,
+        help="train with evaluate's guard after every solve (a fallback LP-MBD solve when the plan's planning "
+        "reward is below --guard-threshold; its levels count in the compute penalty) [off]",
+    )
+    p.add_argument("--guard-threshold", type=float, default=None, help="the guard's planning-reward threshold [-1.5]")
+    p.add_argument("--guard-T", dest="guard_T", type=int, default=None, help="the guard's fallback T >= 2 [25]")
+    p.add_argument(
+        "--guard-sigma-max",
+        dest="guard_sigma_max",
+        type=float,
+        default=None,
+        help="the guard's fallback sigma_max [0.8]",
     )
     p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
     executor_lib.add_executor_args(p)

@@ -6,7 +6,10 @@ shifted :data:`SHIFTED` of the ``ood`` set). Seed sets, disjoint as the tracks' 
 
 * ``train``: seeds 0, 1, ... (what a scheduler trains on);
 * ``val``: 20,000 + i (every choice is made here);
-* ``test``: 30,000 + i, and ``ood``: 40,000 + i with the shifted ranges (sealed: looked at once).
+* ``test``: 30,000 + i, and ``ood``: 40,000 + i with the shifted ranges (sealed: looked at once; both
+  were opened for the first recipe chosen on ``val``);
+* ``test2``: 50,000 + i, and ``ood2``: 60,000 + i with the shifted ranges: fresh sealed sets for a
+  recipe chosen on ``val`` after ``test`` and ``ood`` were opened.
 
 Scenario ``i`` of a set has kind ``KINDS[i % 4]``, so every set is balanced.
 
@@ -28,10 +31,12 @@ from alpmbd.tasks.traffic.scenarios import KINDS, OtherVehicle, Scenario
 from alpmbd.tasks.vehicle.collision import obb_overlap
 from alpmbd.tasks.vehicle.dynamics import VehicleParams
 
-SET_SEEDS = {"train": 0, "val": 20_000, "test": 30_000, "ood": 40_000}
+SET_SEEDS = {"train": 0, "val": 20_000, "test": 30_000, "ood": 40_000, "test2": 50_000, "ood2": 60_000}
 """First seed of each scenario set."""
-SEALED = ("test", "ood")
+SEALED = ("test", "ood", "test2", "ood2")
 """The sets judged once."""
+SHIFTED_SETS = ("ood", "ood2")
+"""The sets drawn from the shifted ranges (:data:`SHIFTED`)."""
 MAX_DRAWS = 50
 """Draws per scenario before the generator gives up (a sentence, never a silent bad scenario)."""
 
@@ -116,12 +121,14 @@ def generate(
 
 
 def scenario_set(name: str, count: int) -> tuple[Scenario, ...]:
-    """The first ``count`` scenarios of seed set ``name`` (``train``, ``val``, ``test`` or ``ood``)."""
+    """The first ``count`` scenarios of seed set ``name`` (a key of :data:`SET_SEEDS`)."""
     validation.check_choice("scenario set", name, tuple(SET_SEEDS))
     validation.check_int_at_least("count", count, 1)
     first = SET_SEEDS[name]
     return tuple(
-        dataclasses.replace(generate(first + i, KINDS[i % len(KINDS)], shifted=name == "ood"), name=f"{name}-{i}")
+        dataclasses.replace(
+            generate(first + i, KINDS[i % len(KINDS)], shifted=name in SHIFTED_SETS), name=f"{name}-{i}"
+        )
         for i in range(count)
     )
 
@@ -195,7 +202,7 @@ def draw_statistics(name: str, count: int) -> dict:
     draws: dict[str, list[int]] = {k: [] for k in KINDS}
     vehicles: dict[int, int] = {}
     for i in range(count):
-        scenario, n = _generate(SET_SEEDS[name] + i, KINDS[i % len(KINDS)], name == "ood", None)
+        scenario, n = _generate(SET_SEEDS[name] + i, KINDS[i % len(KINDS)], name in SHIFTED_SETS, None)
         draws[scenario.kind].append(n)
         vehicles[len(scenario.vehicles)] = vehicles.get(len(scenario.vehicles), 0) + 1
     return {

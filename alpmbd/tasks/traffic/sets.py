@@ -18,15 +18,15 @@ from alpmbd.tasks.traffic.task import TrafficParams, TrafficTask
 
 
 def resolve_scenarios(spec: str, count: int) -> tuple[Scenario, ...]:
-    """The scenarios of ``spec``: a seed set's first ``count`` (``train``, ``val``, ``test``, ``ood``),
-    or ``a.json,b.json``."""
+    """The scenarios of ``spec``: a seed set's first ``count`` (a key of
+    :data:`~alpmbd.tasks.traffic.generator.SET_SEEDS`), or ``a.json,b.json``."""
     if spec in SET_SEEDS:
         return scenario_set(spec, count)
     files = [p for p in spec.split(",") if p]
     bad = [p for p in files if not p.endswith(".json")]
     if not files or bad:
         raise validation.InputError(
-            f"scenarios must be train, val, test, ood or comma-separated .json scenario files, got {spec!r}."
+            f"scenarios must be {', '.join(SET_SEEDS)} or comma-separated .json scenario files, got {spec!r}."
         )
     return tuple(load_scenario(p) for p in files)
 
@@ -36,8 +36,8 @@ class TrafficOptions:
     """The traffic task's options (``--task-option KEY=VALUE``).
 
     Attributes:
-      scenarios: ``train`` (default), ``val``, the sealed ``test`` or ``ood`` (evaluation only), or
-        comma-separated scenario files.
+      scenarios: ``train`` (default), ``val``, the sealed ``test``, ``ood``, ``test2`` or ``ood2``
+        (evaluation only), or comma-separated scenario files.
       count: scenarios drawn from a seed set, >= 1.
       max_vehicles: other vehicles a state has room for, >= the most any scenario has.
     """
@@ -48,7 +48,8 @@ class TrafficOptions:
 
     @property
     def sealed_set(self) -> str | None:
-        """The sealed set these options name (``test``, ``ood``), or None: ``train`` refuses one."""
+        """The sealed set these options name (``test``, ``ood``, ``test2``, ``ood2``), or None: ``train``
+        refuses one."""
         return self.scenarios if self.scenarios in SEALED else None
 
 
