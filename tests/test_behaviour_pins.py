@@ -73,7 +73,13 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert dict(config.task_options) == ({} if task == "vehicle" else {"count": 256})
         assert config.sigma_low > 0 and config.ppo.reward_scale > 0
         assert record["curve"]["iteration"][-1] == meta["iteration"]
-    assert (len(folders), len(traffic)) == (9, 12)
+        assert config.guard == name_of(source).startswith("traffic-guard-")  # only round 3's runs trained with it
+    assert (len(folders), len(traffic)) == (9, 15)
+
+
+def name_of(source) -> str:
+    """A training run's name: its folder's, or its record's in a book (``BOOK#NAME``)."""
+    return str(source).rsplit("#", 1)[-1] if "#" in str(source) else Path(source).name
 
 
 def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
