@@ -88,3 +88,9 @@ def test_a_bad_guard_is_refused_in_one_sentence(kwargs, message):
     args = {"threshold": -1.5, "T": 12, "schedule": schedules.LPSchedule(0.8)} | kwargs
     with pytest.raises(validation.InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
         mpc.Guard(**args)
+
+
+def test_the_commands_lp_guard_is_built_in_one_place_and_refuses_a_bad_sigma_max():
+    assert mpc.Guard.lp(-1.5, 25, 0.8) == mpc.Guard(-1.5, 25, schedules.LPSchedule(0.8))
+    with pytest.raises(validation.InputError, match=r"guard sigma_max must be finite and > 0, got 0"):
+        mpc.Guard.lp(-1.5, 25, 0.0)

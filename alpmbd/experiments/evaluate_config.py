@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from alpmbd import methods, mpc, schedules, validation
+from alpmbd import methods, mpc, validation
 from alpmbd import sampler as sampler_lib
 from alpmbd.evaluation import lookahead_oracle as lookahead_lib
 from alpmbd.evaluation import oracle as oracle_lib
@@ -219,8 +219,7 @@ class EvaluateConfig:
         """The policy's guard this config names, or None."""
         if not self.guard:
             return None
-        validation.check_positive("guard sigma_max", self.guard_sigma_max)
-        return mpc.Guard(float(self.guard_threshold), self.guard_T, schedules.LPSchedule(float(self.guard_sigma_max)))
+        return mpc.Guard.lp(self.guard_threshold, self.guard_T, self.guard_sigma_max)
 
     def scheduler(self) -> Scheduler:
         """The scheduler this config names (a policy is loaded: InputError for a bad folder or observation)."""

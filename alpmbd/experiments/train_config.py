@@ -8,7 +8,7 @@ import dataclasses
 import math
 from typing import Any
 
-from alpmbd import mpc, sampler, schedules, validation
+from alpmbd import mpc, sampler, validation
 from alpmbd.adaptive import ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
@@ -160,8 +160,7 @@ class TrainConfig:
         """The guard every training solve runs with, or None."""
         if not self.guard:
             return None
-        validation.check_positive("guard sigma_max", self.guard_sigma_max)
-        return mpc.Guard(float(self.guard_threshold), self.guard_T, schedules.LPSchedule(float(self.guard_sigma_max)))
+        return mpc.Guard.lp(self.guard_threshold, self.guard_T, self.guard_sigma_max)
 
     def start_distribution(self) -> vehicle.StartDistribution:
         """Where training episodes start."""

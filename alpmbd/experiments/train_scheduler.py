@@ -515,14 +515,22 @@ def add_subcommand(subparsers) -> None:
         help="train with evaluate's guard after every solve (a fallback LP-MBD solve when the plan's planning "
         "reward is below --guard-threshold; its levels count in the compute penalty) [off]",
     )
-    p.add_argument("--guard-threshold", type=float, default=None, help="the guard's planning-reward threshold [-1.5]")
-    p.add_argument("--guard-T", dest="guard_T", type=int, default=None, help="the guard's fallback T >= 2 [25]")
+    base = TrainConfig()
+    p.add_argument(
+        "--guard-threshold",
+        type=float,
+        default=None,
+        help=f"the guard's planning-reward threshold [{base.guard_threshold}]",
+    )
+    p.add_argument(
+        "--guard-T", dest="guard_T", type=int, default=None, help=f"the guard's fallback T >= 2 [{base.guard_T}]"
+    )
     p.add_argument(
         "--guard-sigma-max",
         dest="guard_sigma_max",
         type=float,
         default=None,
-        help="the guard's fallback sigma_max [0.8]",
+        help=f"the guard's fallback sigma_max > 0 [{base.guard_sigma_max}]",
     )
     p.add_argument("--resume", default=None, metavar="DIR", help="continue an interrupted run in DIR")
     executor_lib.add_executor_args(p)

@@ -44,6 +44,12 @@ class Guard:
         validation.check_int_at_least("the guard's T", self.T, 2)
         self.schedule.validate()
 
+    @classmethod
+    def lp(cls, threshold: float, T: int, sigma_max: float) -> Guard:
+        """The guard whose fallback is LP-MBD at ``T`` levels and top std ``sigma_max > 0`` (the commands' guard)."""
+        validation.check_positive("guard sigma_max", sigma_max)
+        return cls(float(threshold), T, schedules_lib.LPSchedule(float(sigma_max)))
+
     def describe(self) -> dict:
         """JSON-able: threshold, ``T``, schedule kind and parameters."""
         params = {k: float(v) for k, v in dataclasses.asdict(self.schedule).items()}
