@@ -1,8 +1,8 @@
 """Where units run (:mod:`alpmbd.experiments.executor`): in order here, or on a local Ray cluster of 2 workers.
 
-On Ray: 4 Table I cells, 2 sweep points and 2 training seeds give the records of the serial run; a unit whose
-worker is killed on its first try still completes; a unit that raises fails once, with its sentence, while the
-others are written; bad input is refused before anything is submitted.
+On Ray: 4 Table I cells, 2 sweep points, 2 training seeds and an evaluation's 3 batches give the records of the
+serial run; a unit whose worker is killed on its first try still completes; a unit that raises fails once, with its
+sentence, while the others are written; bad input is refused before anything is submitted.
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def _cells(out: Path, config: table1.Table1Config) -> dict:
     }
 
 
-def test_ray_units_write_the_records_of_the_serial_run(cluster, tmp_path):
+def test_ray_units_write_the_records_of_the_serial_run(cluster, tmp_path, monkeypatch):
     # 4 Table I cells: mujoco hopper (MuJoCo's C engine: quick to build in a fresh worker), two methods x two seeds
     config = table1.Table1Config(
         tasks=("hopper",), methods=("lp", "cem"), seeds=2, num_samples=16, T=3, horizon=5, backend="mujoco",
@@ -182,6 +182,14 @@ def test_ray_units_write_the_records_of_the_serial_run(cluster, tmp_path):
     assert cli.main([*TRAIN, "--seeds", "0,1", "--executor", "ray", "--out", str(tmp_path / "seeds")]) == 0
     assert cli.main([*TRAIN, "--seed", "1", "--out", str(tmp_path / "one")]) == 0
     assert _arrays(tmp_path / "seeds" / "seed1") == _arrays(tmp_path / "one") != _arrays(tmp_path / "seeds" / "seed0")
+
+    # an evaluation's 3 batches (5 episodes, 2 a batch) of that policy, given relative to here: the serial records
+    monkeypatch.chdir(tmp_path)
+    evaluate = ["evaluate", "--task", "point-gate", "--policy", "one", "--episodes", "5", "--batch", "2", "--quiet"]
+    assert cli.main([*evaluate, "--samples", "8", "--horizon", "5", "--out", "ev-serial"]) == 0
+    assert cli.main([*evaluate, "--samples", "8", "--horizon", "5", "--executor", "ray", "--out", "ev-ray"]) == 0
+    serial, on_ray = (json.loads(Path(f"{o}/episodes.json").read_text()) for o in ("ev-serial", "ev-ray"))
+    assert on_ray == serial and len(serial["episodes"]) == 5
 
 
 def _killed_on_first_try(marker: str, x: int) -> int:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -230,34 +231,43 @@ def _runner(
     return jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
 
 
-def evaluate_task(
-    task,
-    scheduler,
-    episodes: int,
-    seed: int,
-    horizon: int,
-    batch: int,
-    progress: bool = True,
-) -> dict:
-    """Run ``episodes`` episodes of ``scheduler`` on ``task``: a fixed scheduler, a :class:`TaskPolicy`, an
-    oracle (:mod:`~alpmbd.evaluation.oracle`, :mod:`~alpmbd.evaluation.lookahead_oracle`) or best-of-K.
+@dataclasses.dataclass(frozen=True)
+class EpisodeBatches:
+    """The episodes of one evaluation, cut into batches of one compiled ``jit(vmap)`` (:func:`prepare_batches`).
 
-    Returns ``{"episodes": [record], "sealed", "num_steps", "batch", "wall_s", "backend"}``; a record
-    holds ``track_index`` (the episode's index, or its start's for a task with ``indexed_start``) and
-    ``episode`` (its index), ``seed`` (plus the repeat ``i // num_starts`` for such a task),
-    ``reward`` (summed; None when not finite),
-    ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` (every solve's
-    levels: a guard's fallback and best-of-K's other solves included) and ``mean_sigma_max`` over its steps,
-    ``guard_fire_rate`` and ``fallback_rate`` (the shares of steps where a guard fired, and where its plan was
-    applied; 0 without a guard), and, for a task with ``episode_tags(state)`` (e.g. the traffic
-    scenario's kind), ``tags``: those scalars of the start state.
+    Attributes:
+      runner: the compiled function of :func:`_runner`.
+      extra: its arguments after the starts and keys (a policy's parameters, a fixed ``(T, schedule)``).
+      starts: ``(num_batches * size,)`` every episode's start (a key, or an int32 scenario index), padded.
+      keys: ``(num_batches * size,)`` every episode's MPC key, padded with copies of the last.
+      size: episodes per batch.
+      episodes: episodes without the padding.
+      num_steps: the control steps of every episode.
+      indexed: the task's number of fixed starts (:func:`indexed_starts`), or None.
+      guarded: whether a guard re-solves after every plan.
     """
-    from tqdm import tqdm
 
+    runner: Any
+    extra: tuple
+    starts: jax.Array
+    keys: jax.Array
+    size: int
+    episodes: int
+    num_steps: int
+    indexed: int | None
+    guarded: bool
+
+    @property
+    def num_batches(self) -> int:
+        """Batches to run."""
+        return len(self.keys) // self.size
+
+
+def prepare_batches(task, scheduler, episodes: int, seed: int, horizon: int, batch: int) -> EpisodeBatches:
+    """The batches of ``episodes`` episodes of ``scheduler`` on ``task`` (see :func:`evaluate_task`), not yet run."""
     validation.check_int_at_least("episodes", episodes, 1)
     validation.check_int_at_least("seed", seed, 0)
     validation.check_int_at_least("batch", batch, 1)
-    started = time.perf_counter()
     is_policy = isinstance(scheduler, TaskPolicy)
     drives = hasattr(scheduler, "plan_fn") or hasattr(scheduler, "episode_fn")
     sampler_config = scheduler.sampler if is_policy or drives else scheduler.method.config
@@ -280,18 +290,78 @@ def evaluate_task(
     pad = -episodes % size
     starts = jnp.concatenate([starts, jnp.repeat(starts[-1:], pad, axis=0)])
     keys = jnp.concatenate([keys, jnp.repeat(keys[-1:], pad, axis=0)])
-    chunks = []
-    with tqdm(total=episodes, desc=scheduler.label, disable=not progress, unit="episode") as bar:
-        for b in range(len(keys) // size):
-            part = slice(b * size, (b + 1) * size)
-            chunks.append(jax.device_get(runner(starts[part], keys[part], *extra)))
+    return EpisodeBatches(runner, extra, starts, keys, size, episodes, num_steps, count, guard is not None)
+
+
+def run_batch(batches: EpisodeBatches, b: int) -> dict:
+    """Batch ``b``'s per-episode outputs (a tree of NumPy arrays, ``(size, ...)`` each)."""
+    part = slice(b * batches.size, (b + 1) * batches.size)
+    return jax.device_get(batches.runner(batches.starts[part], batches.keys[part], *batches.extra))
+
+
+def _run_here(batches: EpisodeBatches, todo: list[int], done: Callable[[int, dict], None]) -> None:
+    """Run the batches ``todo`` here, in order (:func:`evaluate_task`'s default ``run_batches``)."""
+    for b in todo:
+        done(b, run_batch(batches, b))
+
+
+def evaluate_task(
+    task,
+    scheduler,
+    episodes: int,
+    seed: int,
+    horizon: int,
+    batch: int,
+    progress: bool = True,
+    *,
+    store=None,
+    run_batches: Callable[[EpisodeBatches, list[int], Callable[[int, dict], None]], None] | None = None,
+) -> dict:
+    """Run ``episodes`` episodes of ``scheduler`` on ``task``: a fixed scheduler, a :class:`TaskPolicy`, an
+    oracle (:mod:`~alpmbd.evaluation.oracle`, :mod:`~alpmbd.evaluation.lookahead_oracle`) or best-of-K.
+
+    The episodes run in batches of ``min(batch, episodes)`` (the last padded with copies). With a
+    ``store`` (:class:`~alpmbd.evaluation.batch_store.BatchStore`) each finished batch is written as it
+    comes in and the batches already there are not run again. ``run_batches(batches, todo, done)``
+    runs the batches ``todo`` and calls ``done(b, outputs)`` here for each as it finishes (default:
+    :func:`run_batch` on each, here, in order; ``alpmbd evaluate --executor ray`` runs them on a
+    cluster). The records are the same whoever ran the batches, and whatever was resumed.
+
+    Returns ``{"episodes": [record], "sealed", "num_steps", "batch", "wall_s", "resumed_batches", "backend"}``
+    (``resumed_batches``: the batches read from ``store``, not run); a record
+    holds ``track_index`` (the episode's index, or its start's for a task with ``indexed_start``) and
+    ``episode`` (its index), ``seed`` (plus the repeat ``i // num_starts`` for such a task),
+    ``reward`` (summed; None when not finite),
+    ``steps``, ``collision_steps`` (None for a task without a ``collision`` metric), ``mean_T`` (every solve's
+    levels: a guard's fallback and best-of-K's other solves included) and ``mean_sigma_max`` over its steps,
+    ``guard_fire_rate`` and ``fallback_rate`` (the shares of steps where a guard fired, and where its plan was
+    applied; 0 without a guard), and, for a task with ``episode_tags(state)`` (e.g. the traffic
+    scenario's kind), ``tags``: those scalars of the start state.
+    """
+    from tqdm import tqdm
+
+    started = time.perf_counter()
+    batches = prepare_batches(task, scheduler, episodes, seed, horizon, batch)
+    size, count = batches.size, batches.indexed
+    chunks = {} if store is None else store.read(batches.num_batches)
+    todo = [b for b in range(batches.num_batches) if b not in chunks]
+    done = sum(min(size, episodes - b * size) for b in chunks)
+    with tqdm(total=episodes, initial=done, desc=scheduler.label, disable=not progress, unit="episode") as bar:
+
+        def finished(b: int, out: dict) -> None:
+            if store is not None:
+                store.write(b, out)
+            chunks[b] = out
             bar.update(min(size, episodes - b * size))
-    out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs)[:episodes], *chunks)
+
+        (run_batches or _run_here)(batches, todo, finished)
+    ordered = [chunks[b] for b in range(batches.num_batches)]
+    out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs)[:episodes], *ordered)
     records = []
     for i in range(episodes):
         valid = out["valid"][i]
         levels = (out["T"][i] + out["extra_T"][i])[valid]
-        fired = (out["extra_T"][i][valid] > 0) if guard is not None else np.zeros(levels.shape, bool)
+        fired = (out["extra_T"][i][valid] > 0) if batches.guarded else np.zeros(levels.shape, bool)
         records.append(
             {
                 "track_index": i if count is None else i % count,
@@ -310,9 +380,10 @@ def evaluate_task(
     return {
         "episodes": records,
         "sealed": sealed_notice(task),
-        "num_steps": num_steps,
+        "num_steps": batches.num_steps,
         "batch": size,
         "wall_s": {"total": time.perf_counter() - started},
+        "resumed_batches": batches.num_batches - len(todo),
         "backend": jax.default_backend(),
     }
 
@@ -347,7 +418,7 @@ def summarize(records: list[dict]) -> dict:
 def summary_payload(task_name: str, scheduler, result: dict) -> dict:
     """``summary.json``'s payload of :func:`evaluate_task`'s ``result`` for ``scheduler`` on task ``task_name``:
     ``sealed`` (:func:`sealed_notice` of the task), ``method``, ``scheduler``, ``task``, ``summary``
-    (:func:`summarize`), ``wall_s``, ``num_steps``, ``batch`` and ``backend``."""
+    (:func:`summarize`), ``wall_s``, ``num_steps``, ``batch``, ``resumed_batches`` and ``backend``."""
     return {
         "sealed": result.get("sealed"),
         "method": scheduler.label,
@@ -357,6 +428,7 @@ def summary_payload(task_name: str, scheduler, result: dict) -> dict:
         "wall_s": result["wall_s"],
         "num_steps": result["num_steps"],
         "batch": result["batch"],
+        "resumed_batches": result.get("resumed_batches", 0),
         "backend": result["backend"],
     }
 

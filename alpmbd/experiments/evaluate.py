@@ -31,10 +31,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 from pathlib import Path
 
-from alpmbd import io, methods, validation
-from alpmbd.evaluation import risk, task_evaluation
+from alpmbd import io, methods, provenance, records, validation
+from alpmbd.evaluation import batch_store, risk, task_evaluation
 from alpmbd.evaluation.batched_episodes import (  # noqa: F401  (the Python API, re-exported)
     DEFAULT_BATCH,
     DEFAULT_T,
@@ -71,6 +72,7 @@ from alpmbd.evaluation.track_sets import (  # noqa: F401  (re-exported)
     resolve_tracks,
 )
 from alpmbd.experiments import common, method_args
+from alpmbd.experiments import executor as executor_lib
 from alpmbd.experiments.evaluate_config import PARAM_FIELDS, EvaluateConfig
 from alpmbd.tasks import registry, vehicle
 
@@ -79,15 +81,29 @@ COMMAND = "evaluate"
 Config = EvaluateConfig
 
 
-def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
+def run(
+    config: EvaluateConfig,
+    out: Path,
+    progress: bool = True,
+    executor: executor_lib.ExecutorConfig = executor_lib.LOCAL,
+) -> dict:
     """Evaluate and write ``episodes.json``, ``summary.json`` and ``config.json`` into ``out``.
 
-    Everything is checked (tracks read, policy loaded) before ``out`` is written. Returns
-    the ``summary.json`` payload.
+    Everything is checked (tracks read, policy loaded, the executor) before ``out`` is written.
+    On a non-vehicle task the episodes' batches are the units of ``executor`` (here, in order, by
+    default; or on a Ray cluster, :func:`batch_unit`), and each finished batch is kept in
+    ``out/batches`` until the records are written, so an interrupted run given the same ``out``
+    resumes at the first unfinished batch. Returns the ``summary.json`` payload.
     """
+    executor_lib.check_available(executor)
+    if config.task == registry.VEHICLE and executor.kind != "local":
+        raise validation.InputError(
+            f"--executor {executor.kind} runs the batches of a non-vehicle --task; the vehicle's evaluation runs "
+            "here (give --executor local)."
+        )
     scheduler = config.scheduler()
     if config.task != registry.VEHICLE:
-        return _run_task(config, scheduler, Path(out), progress)
+        return _run_task(config, scheduler, Path(out), progress, executor)
     track_list, groups = resolve_tracks(config.tracks)
     ours = dataclasses.asdict(config)
     comparators = {Path(p).name: read_evaluation(p, ours, "this evaluation") for p in config.against}
@@ -114,18 +130,84 @@ def run(config: EvaluateConfig, out: Path, progress: bool = True) -> dict:
     return payload
 
 
-def _run_task(config: EvaluateConfig, scheduler, out: Path, progress: bool) -> dict:
+BATCHES = "batches"
+"""The folder of a non-vehicle evaluation's finished batches inside its ``--out`` (removed at the end)."""
+
+
+def _run_task(
+    config: EvaluateConfig, scheduler, out: Path, progress: bool, executor: executor_lib.ExecutorConfig
+) -> dict:
     """``run`` for a non-vehicle task (:mod:`alpmbd.evaluation.task_evaluation`)."""
     policy = scheduler if isinstance(scheduler, task_evaluation.TaskPolicy) else None
     task = task_evaluation.build_task(config.task, dict(config.task_options), policy)
+    settings = provenance.portable_paths(dataclasses.asdict(config))
+    store = batch_store.BatchStore(out / BATCHES, batch_store.fingerprint(settings))
+    store.check()  # before config.json is replaced: batches of other settings are refused
     common.write_config(out, dataclasses.asdict(config))
     result = task_evaluation.evaluate_task(
-        task, scheduler, config.episodes, config.seed, config.horizon, config.batch, progress
+        task,
+        scheduler,
+        config.episodes,
+        config.seed,
+        config.horizon,
+        config.batch,
+        progress,
+        store=store,
+        run_batches=functools.partial(_run_batches, executor, _for_workers(config)),
     )
     payload = {**task_evaluation.summary_payload(config.task, scheduler, result), "against": {}}
     io.write_json(out / "episodes.json", {"method": scheduler.label, "episodes": result["episodes"]})
     io.write_json(out / "summary.json", payload)
+    store.clear()
     return payload
+
+
+def _run_batches(
+    executor: executor_lib.ExecutorConfig,
+    worker_config: EvaluateConfig,
+    batches: task_evaluation.EpisodeBatches,
+    todo: list[int],
+    done,
+) -> None:
+    """Every batch of ``todo`` as a unit of ``executor``: here, the prepared ``batches``; on Ray, :func:`batch_unit`
+    of ``worker_config``. ``done(b, outputs)`` runs here as each finishes."""
+    if executor.kind == "local":
+        units = [executor_lib.Unit(f"batch {b}", task_evaluation.run_batch, (batches, b)) for b in todo]
+    else:
+        units = [executor_lib.Unit(f"batch {b}", batch_unit, (worker_config, b)) for b in todo]
+    executor_lib.run_units(units, executor, lambda unit, out: done(unit.args[-1], out))
+
+
+def _absolute(path: str) -> str:
+    """A policy reference (a folder or ``BOOK.jsonl#NAME``) or an imported ``.py`` file, made absolute (a worker's
+    working directory is not this one's); a module name is kept."""
+    book, name = records.split_ref(path)
+    if name is not None:
+        return f"{book.resolve()}{records.REF_SEPARATOR}{name}"
+    return str(book.resolve()) if book.exists() else path
+
+
+def _for_workers(config: EvaluateConfig) -> EvaluateConfig:
+    """``config`` with its policy and imported files as absolute paths, for :func:`batch_unit` in a worker."""
+    policy = None if config.policy is None else _absolute(config.policy)
+    return dataclasses.replace(config, policy=policy, imports=tuple(_absolute(m) for m in config.imports))
+
+
+@functools.lru_cache(maxsize=2)
+def _worker_batches(config: EvaluateConfig) -> task_evaluation.EpisodeBatches:
+    """The batches of ``config``'s evaluation, built (and compiled at the first batch) once per worker process."""
+    config = dataclasses.replace(config)  # re-runs the checks, and imports config.imports in this process
+    scheduler = config.scheduler()
+    policy = scheduler if isinstance(scheduler, task_evaluation.TaskPolicy) else None
+    task = task_evaluation.build_task(config.task, dict(config.task_options), policy)
+    return task_evaluation.prepare_batches(task, scheduler, config.episodes, config.seed, config.horizon, config.batch)
+
+
+def batch_unit(config: EvaluateConfig, b: int) -> dict:
+    """Batch ``b`` of ``config``'s evaluation on a non-vehicle task, as a unit of an executor
+    (:mod:`alpmbd.experiments.executor`): built in this (worker) process from the config alone, the outputs
+    :func:`~alpmbd.evaluation.task_evaluation.run_batch` returns."""
+    return task_evaluation.run_batch(_worker_batches(config), b)
 
 
 def _sigmas(text: str | None) -> tuple[float, ...] | None:
@@ -172,8 +254,9 @@ def _cmd(args: argparse.Namespace) -> int:
         imports=tuple(args.imports or ()),
         episodes=args.episodes,
     )
+    executor = executor_lib.executor_from_args(args)
     out = common.out_dir(args, COMMAND)
-    payload = run(config, out, progress=not args.quiet)
+    payload = run(config, out, progress=not args.quiet, executor=executor)
     if config.task != registry.VEHICLE:
         print(task_evaluation.format_summary(payload))
         print(f"results: {out / 'summary.json'}, {out / 'episodes.json'}")
@@ -307,5 +390,6 @@ def add_subcommand(subparsers) -> None:
     p.add_argument("--episodes", type=int, default=32, help="a non-vehicle task's episodes >= 1 [32]")
     add_guard_args(p)
     add_sampler_args(p)
+    executor_lib.add_executor_args(p)
     common.add_run_args(p, COMMAND)
     p.set_defaults(func=_cmd)
