@@ -58,14 +58,17 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         policy, params, meta = policy_io.load_policy(ROOT / "alpmbd/policies" / name, expect_task="vehicle")
         assert policy_io.policy_task(meta) == "vehicle" and policy.config.obs_dim in (5, 13)
     assert Path(SHIPPED_POLICY).name == "alp-tracks"
-    # the vehicle's development runs are folders (curves in runs.jsonl); the traffic runs are records of
-    # traffic.jsonl that hold their policy too (policy.json and policy.npz), loaded in place as BOOK#NAME
-    vehicle_curves = records.read_book(TRAINING_RUNS / "runs.jsonl")
-    folders = sorted(TRAINING_RUNS.glob("*/policy.json"))
-    assert sorted(vehicle_curves) == sorted(run.parent.name for run in folders)
-    traffic = records.read_book(TRAINING_RUNS / "traffic.jsonl")
-    sources = [(run.parent, vehicle_curves[run.parent.name], "vehicle") for run in folders]
-    sources += [(f"{TRAINING_RUNS / 'traffic.jsonl'}#{name}", record, "traffic") for name, record in traffic.items()]
+    # the development runs are records of runs.jsonl (the vehicle's) and traffic.jsonl that hold their policy
+    # (policy.json and policy.npz) beside the curve, loaded in place as BOOK#NAME; no run is a folder
+    assert sorted(TRAINING_RUNS.glob("*/policy.json")) == []
+    vehicle = records.read_book(TRAINING_RUNS / "runs.jsonl")
+    sources = [(f"{TRAINING_RUNS / 'runs.jsonl'}#{name}", record, "vehicle") for name, record in vehicle.items()]
+    traffic = {}
+    for book in ("traffic.jsonl", "traffic-2.jsonl"):  # rounds 1-2, then round 3 on (each book under 2 MiB)
+        runs = records.read_book(TRAINING_RUNS / book)
+        assert (TRAINING_RUNS / book).stat().st_size < 2 * 2**20 and not set(runs) & set(traffic)
+        traffic |= runs
+        sources += [(f"{TRAINING_RUNS / book}#{name}", record, "traffic") for name, record in runs.items()]
     for source, record, task in sources:
         policy, params, meta = policy_io.load_policy(source, expect_task=task)
         config = ts.TrainConfig.from_dict(meta["train_config"])
@@ -74,7 +77,7 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert config.sigma_low > 0 and config.ppo.reward_scale > 0
         assert record["curve"]["iteration"][-1] == meta["iteration"]
         assert config.guard == name_of(source).startswith("traffic-guard-")  # only round 3's runs trained with it
-    assert (len(folders), len(traffic)) == (9, 15)
+    assert (len(vehicle), len(traffic)) == (9, 20)  # round 3: w_T 0.1 and 0.3 (seed 0); round 4: narrow, seeds 0-2
 
 
 def name_of(source) -> str:

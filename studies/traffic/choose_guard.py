@@ -32,15 +32,19 @@ RULE = """\
   comparators that say what the guard buys without a learned scheduler."""
 
 
-def main(argv: list[str]) -> None:
-    book_path, sweep, out = Path(argv[0]), Path(argv[1]), Path(argv[2])
-    book = records.read_book(book_path)
+def best_fixed(sweep: Path) -> tuple[str, dict]:
+    """The sweep's fixed point with the best mean reward: ``(name, summary)``."""
     points = records.read_book(sweep / "points.jsonl")
     fixed = {n: p["summary"] for n, p in points.items() if p["scheduler"]["kind"] == "fixed"}
-    best_name = max(fixed, key=lambda n: fixed[n]["reward"]["mean"])
-    limit = fixed[best_name]["collision_rate"]
+    name = max(fixed, key=lambda n: fixed[n]["reward"]["mean"])
+    return name, fixed[name]
+
+
+def recipe_rows(book: dict, recipes: dict[str, list[str]], limit: float) -> list[dict]:
+    """One row per recipe: its runs' mean rewards, their mean, mean ``T``, collision rates, and whether it is
+    eligible (no seed collides in a larger share of episodes than ``limit``)."""
     rows = []
-    for recipe, runs in RECIPES.items():
+    for recipe, runs in recipes.items():
         summaries = [book[r]["summary"]["summary"] for r in runs]
         rows.append(
             {
@@ -53,13 +57,26 @@ def main(argv: list[str]) -> None:
                 "eligible": all(s["collision_rate"] <= limit for s in summaries),
             }
         )
-    pool = [r for r in rows if r["eligible"]] or rows
-    winner = max(pool, key=lambda r: r["mean_reward"])
+    return rows
+
+
+def winner_of(rows: list[dict]) -> dict:
+    """The eligible row with the highest mean reward over its seeds (no eligible row: the highest of all)."""
+    return max([r for r in rows if r["eligible"]] or rows, key=lambda r: r["mean_reward"])
+
+
+def main(argv: list[str]) -> None:
+    book_path, sweep, out = Path(argv[0]), Path(argv[1]), Path(argv[2])
+    book = records.read_book(book_path)
+    best_name, best = best_fixed(sweep)
+    limit = best["collision_rate"]
+    rows = recipe_rows(book, RECIPES, limit)
+    winner = winner_of(rows)
     guarded = sorted(n for n in book if n.startswith("guard-lp-"))
     payload = {
         "made_on": [book_path.as_posix(), sweep.as_posix()],
         "rule": RULE,
-        "best_fixed": {"name": best_name, "reward": fixed[best_name]["reward"], "collision_rate": limit},
+        "best_fixed": {"name": best_name, "reward": best["reward"], "collision_rate": limit},
         "recipes": rows,
         "recipe": winner["recipe"],
         "guarded_fixed": guarded,

@@ -2,11 +2,15 @@
 their means while overtaking against those in free cruising, with 95% intervals.
 
 Run from the repository root:
-``python studies/traffic/compute_vs_ttc.py POLICY [POLICY ...] --set SET --count N --out DIR``.
-Each policy drives the first ``N`` scenarios of ``SET`` once each, with the keys of ``alpmbd evaluate --task
-traffic --episodes N`` (so the episodes are those of its evaluation). Per step it records the chosen ``T`` and
-``sigma_max`` and the observation the choice was made from. Written to ``DIR``: ``compute_vs_ttc.png`` (per
-step, binned by the smallest time to collision over every lane, ahead and behind) and ``phases.json``.
+``python studies/traffic/compute_vs_ttc.py POLICY [POLICY ...] --set SET --count N [--guard] --out DIR``.
+Each policy drives the first ``N`` scenarios of ``SET`` once each, with the scenarios and keys of ``alpmbd
+evaluate --task traffic --episodes N`` (with ``--guard``, of ``evaluate --guard`` with the guard's defaults). The
+episodes are not bit for bit the evaluation's: this program's outputs and batches (25) differ, XLA rounds the
+batched arithmetic differently, and the closed loop amplifies it (on test2 the three policies' mean rewards came
+out 0.06 to 0.40 above their evaluations'; ``phases.json`` keeps them as ``episode_rewards``). Per step it
+records the chosen ``T`` and ``sigma_max``, the levels spent (``T_spent``: ``T`` plus a guard's fallback levels)
+and the observation the choice was made from. Written to ``DIR``: ``compute_vs_ttc.png`` (per step, binned by
+the smallest time to collision over every lane, ahead and behind) and ``phases.json``.
 
 The phases (a definition made before any result was seen):
 
@@ -31,7 +35,7 @@ import numpy as np
 
 from alpmbd import mpc, plotting, sampler
 from alpmbd.adaptive.controller import choose_schedule
-from alpmbd.evaluation import statistics, task_evaluation
+from alpmbd.evaluation import batched_episodes, statistics, task_evaluation
 from alpmbd.tasks import registry
 from alpmbd.tasks.traffic import KINDS
 from alpmbd.tasks.traffic.observation import PER_LANE, TTC_CAP
@@ -47,13 +51,19 @@ def ttc_columns() -> list[int]:
     return [3 + PER_LANE * lane + offset for lane in range(3) for offset in (3, 6)]
 
 
-def record(policy_dir: str, set_name: str, count: int) -> dict[str, np.ndarray]:
-    """Per step ``(episodes, steps)``: ``T``, ``sigma_max``, ``ttc`` (smallest), ``d_lat``, ``valid``; ``kind``."""
+def record(policy_dir: str, set_name: str, count: int, guard: bool = False) -> dict[str, np.ndarray]:
+    """Per step ``(episodes, steps)``: ``T``, ``T_spent``, ``sigma_max``, ``ttc`` (smallest), ``d_lat``, ``valid``;
+    ``kind``. ``guard``: with the guard of ``alpmbd evaluate --guard`` (its defaults)."""
     task = registry.make_task("traffic", {"scenarios": set_name, "count": count})
     policy = task_evaluation.load_task_policy(policy_dir, "traffic", 100, 0.03)
     config = mpc.MPCConfig(horizon=50, sampler=sampler.SamplerConfig(num_samples=100, temperature=0.03))
     num_steps = task.max_steps
     columns = jnp.asarray(ttc_columns())
+    fallback = (
+        mpc.Guard.lp(batched_episodes.GUARD_THRESHOLD, batched_episodes.GUARD_T, batched_episodes.GUARD_SIGMA_MAX)
+        if guard
+        else None
+    )
 
     def one(index, key):
         state0 = task.indexed_start(index)
@@ -62,11 +72,12 @@ def record(policy_dir: str, set_name: str, count: int) -> dict[str, np.ndarray]:
             T, schedule, _, _ = choose_schedule(policy.policy, policy.params, task.observation(state), k, True)
             return T, schedule
 
-        result = mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose)
+        result = mpc.run_scheduled_episode(task, config, key, state0, num_steps, choose, fallback)
         before = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b[:-1]]), state0, result.states)
         obs = jax.vmap(task.observation)(before)
         return {
             "T": result.info.T,
+            "T_spent": result.info.T + result.info.extra_T,
             "sigma_max": result.info.sigma_max,
             "ttc": jnp.min(obs[:, columns], axis=1),
             "d_lat": obs[:, 0],
@@ -115,7 +126,7 @@ def welch(a: np.ndarray, b: np.ndarray) -> dict:
 def summarize(recs: list[dict]) -> dict:
     """Per phase and field: a single policy's t interval over episodes, or the across-seed one of several."""
     out: dict = {"phases": {}, "differences": {}}
-    for field in ("T", "sigma_max"):
+    for field in ("T", "T_spent", "sigma_max"):
         per_policy = [{p: episode_means(r[field], m) for p, m in phase_masks(r).items()} for r in recs]
         for phase in per_policy[0]:
             if len(recs) == 1:
@@ -161,18 +172,20 @@ def plot(recs: list[dict], labels: list[str], path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policies", nargs="+")
-    parser.add_argument("--set", required=True, choices=("val", "test", "ood"))
+    parser.add_argument("--set", required=True, choices=("val", "test", "ood", "test2", "ood2"))
     parser.add_argument("--count", type=int, default=200)
+    parser.add_argument("--guard", action="store_true", help="drive with evaluate --guard's guard")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    recs = [record(p, args.set, args.count) for p in args.policies]
+    recs = [record(p, args.set, args.count, args.guard) for p in args.policies]
     labels = [Path(p).name for p in args.policies]
     payload = {
         "set": args.set,
         "count": args.count,
         "policies": args.policies,
+        "guard": args.guard,
         "episode_rewards": {lab: statistics.t_interval(r["reward"]) for lab, r in zip(labels, recs, strict=True)},
         **summarize(recs),
     }

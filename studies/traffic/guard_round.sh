@@ -28,11 +28,11 @@ done
 C=(--task traffic --task-option count=256 --sigma-init 0.3 --steps 122880 --guard --quiet)
 for SEED in 0 1 2; do  # the guard-trained recipe
   RUN=traffic-guard-s$SEED
-  if ! has_record results/training/traffic.jsonl $RUN; then
+  if ! has_record $TRAFFIC_RUNS $RUN; then
     [ -f runs/$RUN/policy.json ] || alpmbd train "${C[@]}" --seed $SEED --out runs/$RUN
-    python studies/pack_training.py --book results/training/traffic.jsonl runs/$RUN
+    python studies/pack_training.py --book $TRAFFIC_RUNS runs/$RUN
   fi
-  evaluate_into $E/guard-$RUN --policy results/training/traffic.jsonl#$RUN "${ON[@]}"
+  evaluate_into $E/guard-$RUN --policy $TRAFFIC_RUNS#$RUN "${ON[@]}"
 done
 pack $BOOK $E
 python studies/traffic/guard_table.py $BOOK results/sweeps/traffic-val  # the table in docs/traffic.md

@@ -4,7 +4,8 @@ fixed-schedule sweep and its evaluated policies (markdown).
 Run from the repository root:
 ``python studies/traffic/overtake_table.py BOOK SWEEP --alp NAME,NAME,... --fixed POINT,POINT,...``.
 ``BOOK`` holds the policies' ``alpmbd evaluate`` runs on the set, ``SWEEP`` the set's sweep folder (its
-``points.jsonl``). Only the episodes of ``overtake`` scenarios are kept (every fourth scenario of a set).
+``points.jsonl``); a ``--fixed`` name that is not a sweep point is read from ``BOOK`` (a guarded fixed run). Only
+the episodes of ``overtake`` scenarios are kept (every fourth scenario of a set).
 
 Rows: each fixed point named, then ALP-MBD over the policies named (one per training seed). Columns as in
 the paper's Table II: ``T`` and ``sigma_max`` of the ALP row are the mean over seeds of each seed's mean, ``±``
@@ -35,11 +36,17 @@ def main() -> None:
     parser.add_argument("book")
     parser.add_argument("sweep")
     parser.add_argument("--alp", required=True, help="comma-separated runs of BOOK (one per training seed)")
-    parser.add_argument("--fixed", required=True, help="comma-separated points of SWEEP")
+    parser.add_argument(
+        "--fixed", required=True, help="comma-separated points of SWEEP, or fixed runs of BOOK (e.g. guarded ones)"
+    )
     args = parser.parse_args()
     book = records.read_book(args.book)
     points = records.read_book(f"{args.sweep}/points.jsonl")
     seeds = [overtakes(book[n]["episodes"]["episodes"]) for n in args.alp.split(",")]
+    for n in args.fixed.split(","):  # a fixed run of the book (e.g. with the guard) reads as a sweep point
+        if n not in points and n in book:
+            points[n] = {"scheduler": book[n]["summary"]["scheduler"], "method": book[n]["summary"]["method"],
+                         "episodes": book[n]["episodes"]["episodes"]}  # fmt: skip
     fixed = {n: overtakes(points[n]["episodes"]) for n in args.fixed.split(",")}
     scenarios = sorted(seeds[0])
     print(f"### Scenario (b), the overtake: {len(scenarios)} scenarios of {args.sweep}\n")

@@ -5,7 +5,9 @@ Run from the repository root:
 ``python studies/traffic/wt_curve.py SWEEP BOOK --runs W:NAME[,NAME...] [W:NAME ...] --out PNG``.
 ``SWEEP`` is a set's sweep folder (``points.jsonl``: the fixed points, paired by scenario), ``BOOK`` the
 policies' ``alpmbd evaluate`` runs on the same episodes; each ``W:NAMES`` gives the runs trained at
-``w_T = W`` (several names: training seeds, whose per-scenario rewards are averaged first).
+``w_T = W`` (several names: training seeds, whose per-scenario rewards are averaged first). With
+``--guarded``, the fixed runs of ``BOOK`` with a guard (``alpmbd evaluate --method ... --guard``) join the fixed
+schedules: the front a guarded ALP must beat, since the guard alone is not the scheduler's doing.
 
 At each ALP point the comparison is the *front at its compute*: the fixed point with the best mean reward
 among those with mean ``T`` at most ALP's. ALP lies above the front there when its paired difference (per
@@ -32,6 +34,7 @@ def main() -> None:
     parser.add_argument("book")
     parser.add_argument("--runs", nargs="+", required=True, help="W:NAME[,NAME...] per compute weight")
     parser.add_argument("--out", required=True, help="the figure (.png); the table is printed")
+    parser.add_argument("--guarded", action="store_true", help="the book's guarded fixed runs join the front")
     args = parser.parse_args()
     points = records.read_book(Path(args.sweep) / "points.jsonl")
     book = records.read_book(args.book)
@@ -45,6 +48,17 @@ def main() -> None:
         for n, p in points.items()
         if p["scheduler"].get("kind") == "fixed"
     ]
+    if args.guarded:
+        fixed += [
+            {
+                "name": n,
+                "T": r["summary"]["summary"]["mean_T"],
+                "reward": r["summary"]["summary"]["reward"]["mean"],
+                "eps": per_scenario(r["episodes"]["episodes"]),
+            }
+            for n, r in book.items()
+            if r["summary"]["scheduler"].get("kind") == "fixed" and r["summary"]["scheduler"].get("guard")
+        ]
     alp = []
     for spec in args.runs:
         w, names = spec.split(":")
@@ -56,7 +70,8 @@ def main() -> None:
         alp.append({"w_T": float(w), "names": names, "T": T, "reward": float(np.mean(list(mean_eps.values()))),
                     "eps": mean_eps})  # fmt: skip
     alp.sort(key=lambda a: a["T"])
-    print(f"### ALP-MBD's curve over w_T against the fixed front ({args.sweep})\n")
+    pool = " and the guarded fixed runs" if args.guarded else ""
+    print(f"### ALP-MBD's curve over w_T against the fixed front ({args.sweep}{pool})\n")
     print("| w_T | runs | mean T | reward | front at that compute (mean T, reward) | ALP - front, paired (95% t CI) "
           "| above |")  # fmt: skip
     print("| --- | --- | --- | --- | --- | --- | --- |")
