@@ -50,9 +50,16 @@ def pytest_configure(config):
     if "ALPMBD_TEST_JAX_CACHE" not in os.environ:
         os.environ["ALPMBD_TEST_JAX_CACHE"] = tempfile.mkdtemp(prefix="alpmbd-jax-cache-")
         config._alpmbd_owns_jax_cache = True
-    jax.config.update("jax_compilation_cache_dir", os.environ["ALPMBD_TEST_JAX_CACHE"])
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    # as JAX's environment variables too, so that the processes the tests start (the CLI in a subprocess,
+    # Ray's workers) use the same cache
+    cache = {
+        "jax_compilation_cache_dir": os.environ["ALPMBD_TEST_JAX_CACHE"],
+        "jax_persistent_cache_min_compile_time_secs": 0.2,
+        "jax_persistent_cache_min_entry_size_bytes": 0,
+    }
+    for name, value in cache.items():
+        os.environ[name.upper()] = str(value)
+        jax.config.update(name, value)
 
 
 def pytest_unconfigure(config):

@@ -49,9 +49,12 @@ def _config(task: str, methods=("lp",), seeds: int = 1, render: bool = False) ->
     )  # fmt: skip
 
 
-@pytest.mark.parametrize("task", ["hopper", "reacher"])
-@pytest.mark.parametrize("method", ["cem", "mppi", "vp", "lp"])
+@pytest.mark.parametrize(
+    ("task", "method"), [("hopper", "lp"), ("hopper", "cem"), ("reacher", "mppi"), ("reacher", "vp")]
+)
 def test_every_method_clearly_beats_the_zero_sequence(runners, task, method):
+    """Each method once and each task twice (all 8 pairs would cost CI about 75 s more): hopper's two are the
+    methods the sweep tests below reuse compiled."""
     runner = runners[task]
     cell = runner.run_cell(_config(task, (method,)), task, method, 0)
     assert cell["score"] is not None and cell["zero_action_score"] is not None

@@ -3,12 +3,14 @@ what it applies an episode's own solves (so a one-point grid drives the fixed sc
 
 from __future__ import annotations
 
+import re
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import mpc, sampler, schedules, validation
+from alpmbd import cli, mpc, sampler, schedules, validation
 from alpmbd.evaluation import batched_episodes, oracle
 from alpmbd.evaluation import lookahead_oracle as la
 from alpmbd.experiments import evaluate
@@ -106,6 +108,8 @@ def test_evaluate_runs_the_lookahead_oracle_and_counts_only_the_applied_levels(t
         oracle_probes=1,
         oracle_segment=5,
         oracle_window=6,
+        oracle_sigmas=(0.3,),  # a 2 x 1 grid: a third of the default 6 x 2 grid's compile time, the same code path
+        oracle_Ts=(3, 9),
         tracks=str(road),
         num_samples=8,
         horizon=H,
@@ -115,6 +119,7 @@ def test_evaluate_runs_the_lookahead_oracle_and_counts_only_the_applied_levels(t
     summary = evaluate.run(config, tmp_path / "out", progress=False)
     s = summary["scheduler"]
     assert s["kind"] == "oracle" and s["outcome"] == "closed-loop look-ahead" and (s["segment"], s["window"]) == (5, 6)
+    assert (s["Ts"], s["sigmas"]) == ([3, 9], [0.3])
 
     # the same episode by hand (episode (0, 0)'s key), its applied T per step the whole compute
     task = vehicle.make_task(ROAD)
@@ -132,3 +137,17 @@ def test_evaluate_runs_the_lookahead_oracle_and_counts_only_the_applied_levels(t
 def test_the_cli_refuses_an_unknown_oracle_outcome():
     with pytest.raises(validation.InputError, match="oracle outcome"):
         evaluate.EvaluateConfig(oracle=True, oracle_outcome="future")
+
+
+@pytest.mark.parametrize(
+    "flag, message",
+    [
+        ("3,x", "--oracle-Ts must be comma-separated whole numbers, got '3,x'."),
+        ("9,3", r"the oracle's Ts must increase, each once, got \(9, 3\)."),
+        ("1,3", "oracle T must be an integer >= 2, got 1."),
+    ],
+)
+def test_the_cli_refuses_bad_oracle_Ts_in_one_sentence(flag, message, tmp_path, capsys):
+    code = cli.main(["evaluate", "--oracle", "--oracle-Ts", flag, "--out", str(tmp_path / "out")])
+    assert code == cli.EXIT_BAD_INPUT and re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "out").exists()

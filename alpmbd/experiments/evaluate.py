@@ -220,6 +220,16 @@ def _sigmas(text: str | None) -> tuple[float, ...] | None:
         raise validation.InputError(f"--oracle-sigmas must be comma-separated numbers, got {text!r}.") from None
 
 
+def _Ts(text: str | None) -> tuple[int, ...] | None:
+    """``--oracle-Ts 3,9`` as integers (their range and order are checked by the oracle's grid)."""
+    if text is None:
+        return None
+    try:
+        return tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise validation.InputError(f"--oracle-Ts must be comma-separated whole numbers, got {text!r}.") from None
+
+
 def _cmd(args: argparse.Namespace) -> int:
     fields, params = method_args.split_params(method_args.given_params(args), PARAM_FIELDS)
     config = EvaluateConfig(
@@ -248,6 +258,7 @@ def _cmd(args: argparse.Namespace) -> int:
         oracle_segment=args.oracle_segment,
         oracle_window=args.oracle_window,
         oracle_sigmas=_sigmas(args.oracle_sigmas),
+        oracle_Ts=_Ts(args.oracle_Ts),
         against=tuple(p for p in (args.against or "").split(",") if p),
         task=args.task or registry.VEHICLE,
         task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
@@ -375,6 +386,12 @@ def add_subcommand(subparsers) -> None:
         default=None,
         metavar="S,...",
         help="the LP sigma_max values the oracle chooses among, each > 0 [0.3,0.8, chosen on the vehicle's val]",
+    )
+    p.add_argument(
+        "--oracle-Ts",
+        default=None,
+        metavar="T,...",
+        help="the T values the oracle chooses among, each >= 2, increasing [3,5,9,13,17,25]",
     )
     p.add_argument(
         "--against",

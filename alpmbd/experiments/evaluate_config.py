@@ -75,6 +75,8 @@ class EvaluateConfig:
       oracle_segment, oracle_window: the look-ahead oracle's segment and window (steps).
       oracle_sigmas: the LP ``sigma_max`` values the oracle chooses among (each > 0); None: the
         grid's default, :data:`~alpmbd.evaluation.oracle.ORACLE_SIGMAS` (chosen on the vehicle's val).
+      oracle_Ts: the ``T`` values the oracle chooses among (each >= 2, increasing); None: the grid's
+        default, :data:`~alpmbd.evaluation.oracle.ORACLE_TS`.
       against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
         gets the risk of this controller against it (:func:`alpmbd.evaluation.risk.compare`).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`); ``vehicle`` (default) runs on
@@ -114,6 +116,7 @@ class EvaluateConfig:
     oracle_segment: int = 20
     oracle_window: int = 40
     oracle_sigmas: tuple[float, ...] | None = None
+    oracle_Ts: tuple[int, ...] | None = None
     against: tuple[str, ...] = ()
     task: str = "vehicle"
     task_options: tuple[tuple[str, Any], ...] = ()
@@ -126,6 +129,8 @@ class EvaluateConfig:
         object.__setattr__(self, "imports", tuple(str(m) for m in self.imports))
         if self.oracle_sigmas is not None:
             object.__setattr__(self, "oracle_sigmas", tuple(self.oracle_sigmas))
+        if self.oracle_Ts is not None:
+            object.__setattr__(self, "oracle_Ts", tuple(self.oracle_Ts))
         object.__setattr__(self, "params", method_args.normalize_pairs(self.params, PARAM_FIELDS))
         for target in self.imports:
             registry.import_plugin(target)
@@ -205,6 +210,8 @@ class EvaluateConfig:
     def oracle_grid(self) -> oracle_lib.OracleGrid | lookahead_lib.LookaheadGrid:
         """The oracle's grid (default choices) at this config's outcome, tolerance, probes (and segment, window)."""
         sigmas = {} if self.oracle_sigmas is None else {"sigmas": tuple(float(x) for x in self.oracle_sigmas)}
+        if self.oracle_Ts is not None:
+            sigmas["Ts"] = self.oracle_Ts
         if self.oracle_outcome == "lookahead":
             return lookahead_lib.LookaheadGrid(
                 probes=self.oracle_probes,
