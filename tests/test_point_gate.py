@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -13,7 +14,7 @@ from alpmbd import methods, mpc, sampler
 from alpmbd.adaptive import ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
-from alpmbd.adaptive.spaces import ALPSpace
+from alpmbd.adaptive.spaces import ACEMSpace, ALPSpace
 from alpmbd.experiments import common
 from alpmbd.schedules import LPSchedule
 from alpmbd.tasks import base
@@ -166,3 +167,36 @@ def test_a_guard_in_the_training_env_counts_its_fallback_levels_in_the_compute_p
         TrainConfig(task="point-gate", guard=True, guard_T=1)
     round_trip = TrainConfig.from_dict(TrainConfig(task="point-gate", guard=True).to_dict())
     assert round_trip.training_guard() == mpc.Guard(-1.5, 25, LPSchedule(0.8))
+
+
+def test_an_acem_step_is_the_fixed_cem_solve_at_the_chosen_T_and_std(tmp_path):
+    """Adaptive CEM (``--scheduler acem``): the training env, and a saved policy loaded for evaluate, solve with
+    CEM's elites at the action's ``T`` and std; the same action under ALP's space is another (LP-MBD) solve."""
+    from alpmbd.adaptive import policy_io
+    from alpmbd.adaptive.distributions import ScheduleAction
+    from alpmbd.evaluation import task_evaluation
+    from alpmbd.experiments.train_config import TrainConfig
+    from alpmbd.schedules import ConstantSchedule
+
+    options = dict(task="point-gate", T_min=2, T_max=8, sigma_init=0.3, sigma_low=0.1, sigma_high=1.0)
+    options |= dict(num_samples=16, horizon=10)
+    env, policy = TrainConfig(scheduler="acem", **options).build()
+    lp_env, _ = TrainConfig(scheduler="alp", **options).build()
+    action = ScheduleAction(jnp.int32(2), jnp.zeros((1,), jnp.float32))  # T = 4, sigma = sqrt(0.1 * 1.0)
+    state = env.reset(jax.random.key_data(jax.random.key(3)))
+    _, step = env.step(state, action)
+    _, lp_step = lp_env.step(state, action)
+    assert int(step.T) == 4 and float(step.sigma_max) == pytest.approx(math.sqrt(0.1), rel=1e-5)
+
+    cem = methods.cem(sigma=float(step.sigma_max), num_samples=16, temperature=env.mpc_config.sampler.temperature)
+    fixed = mpc.MPCConfig(horizon=10, sampler=cem.config)
+    k_solve = jax.random.split(state.key, 3)[0]
+    u, _, _ = mpc.plan_step(TASK, fixed, k_solve, state.task_state, state.plan, 4, ConstantSchedule(step.sigma_max))
+    _, metrics = TASK.step(state.task_state, u)
+    assert float(step.task_reward) == float(metrics.reward) != float(lp_step.task_reward)
+
+    policy_io.save_policy(tmp_path, policy, policy.init(jax.random.PRNGKey(0)), {"task": "point-gate"})
+    loaded = task_evaluation.load_task_policy(tmp_path, "point-gate", 16, 0.1)
+    assert loaded.label == "ACEM" and loaded.sampler == dataclasses.replace(cem.config, temperature=0.1)
+    with pytest.raises(InputError, match=r"elite_fraction must lie in \(0, 1\], got 0"):
+        ACEMSpace(elite_fraction=0.0)

@@ -30,7 +30,7 @@ existed (``alpmbd/policies/alp-s`` among them) were trained with the clipped ``s
 
 
 def space_to_dict(space: Space) -> dict:
-    """``{"kind": "alp"|"avp", ...fields}`` (an ``alp`` space records its ``sigma_param``)."""
+    """``{"kind": "alp"|"avp"|"acem", ...fields}`` (an ``alp`` space records its ``sigma_param``)."""
     return {"kind": space.kind, **dataclasses.asdict(space)}
 
 
@@ -39,7 +39,7 @@ def space_from_dict(payload: dict) -> Space:
     payload = dict(payload)
     kind = payload.pop("kind", None)
     if kind not in SPACES:
-        raise InputError(f"unknown scheduler kind {kind!r} in policy file; allowed: alp, avp.")
+        raise InputError(f"unknown scheduler kind {kind!r} in policy file; allowed: {', '.join(SPACES)}.")
     if kind == "alp":
         payload.setdefault("sigma_param", LEGACY_ALP_SIGMA_PARAM)
     return SPACES[kind](**payload)

@@ -9,6 +9,10 @@
   ``alpmbd/policies/alp-s``) ``z`` is ``sigma_max`` itself, clipped to the range.
 * :class:`AVPSpace` -- AVP-MBD: ``T`` and ``(log beta0, log beta1)`` (``D = 2``), each log
   beta clipped to ``[log beta_low, log beta_high]`` before use.
+* :class:`ACEMSpace` -- adaptive CEM (not in the paper): ``T`` and CEM's initial proposal std
+  ``sigma`` (``D = 1``, squashed onto its range as ALP's ``sigma_max``), solved with CEM's elite
+  weighting and std update (:meth:`ACEMSpace.sampler_config`). The same scheduler over another
+  sampler: it asks whether choosing the compute per step pays for CEM as it is meant to for LP-MBD.
 
 Clipping is never silent: :meth:`to_schedule` also returns how many components of the
 action were outside the allowed range (for the squash: only non-finite ``z``), so that
@@ -38,7 +42,8 @@ from alpmbd import validation
 from alpmbd.adaptive import distributions as dist_lib
 from alpmbd.adaptive import squash
 from alpmbd.adaptive.distributions import ScheduleAction, ScheduleDist
-from alpmbd.schedules import LPSchedule, VPSchedule
+from alpmbd.sampler import SamplerConfig
+from alpmbd.schedules import ConstantSchedule, LPSchedule, VPSchedule
 
 Array = jax.Array
 
@@ -136,6 +141,10 @@ class ALPSpace:
         sigma = jnp.where(jnp.isnan(z), self.sigma_low, squash.forward(z, self.sigma_low, self.sigma_high))
         return sigma[..., 0], outside
 
+    def sampler_config(self, num_samples: int, temperature: float) -> SamplerConfig:
+        """The sampler this space's schedules run with: MBD's softmax weighting at ``temperature``."""
+        return SamplerConfig(num_samples=num_samples, temperature=temperature)
+
     def to_schedule(self, action: ScheduleAction) -> tuple[Array, LPSchedule, Array]:
         """``(T, LPSchedule(sigma_max), num_clipped)`` for an unbatched action."""
         sigma, outside = self.sigma_of(action.z)
@@ -226,6 +235,10 @@ class AVPSpace:
         """``T = T_min + t_index`` (int32), the index clipped into range."""
         return self.T_min + jnp.clip(t_index, 0, self.num_T - 1).astype(jnp.int32)
 
+    def sampler_config(self, num_samples: int, temperature: float) -> SamplerConfig:
+        """The sampler this space's schedules run with: MBD's softmax weighting at ``temperature``."""
+        return SamplerConfig(num_samples=num_samples, temperature=temperature)
+
     def to_schedule(self, action: ScheduleAction) -> tuple[Array, VPSchedule, Array]:
         """``(T, VPSchedule(beta0, beta1), num_clipped)`` for an unbatched action."""
         z, outside = _clip_counted(action.z, math.log(self.beta_low), math.log(self.beta_high))
@@ -246,14 +259,60 @@ class AVPSpace:
         return dist_lib.log_prob(dist, action)
 
 
-Space = ALPSpace | AVPSpace
+@dataclasses.dataclass(frozen=True)
+class ACEMSpace(ALPSpace):
+    """Adaptive CEM's action space: ``T`` and CEM's initial proposal std ``sigma``.
+
+    The continuous part is ALP's (the same squash onto ``[sigma_low, sigma_high]``, the same
+    densities and entropy; see :class:`ALPSpace`), applied as a constant std
+    (:class:`~alpmbd.schedules.ConstantSchedule`) that CEM's elites then update level by level,
+    as ``alpmbd evaluate --method cem --sigma S`` does with a fixed ``sigma``.
+
+    Attributes:
+      T_min, T_max, sigma_low, sigma_high, sigma_init_std, sigma_param: as for :class:`ALPSpace`.
+      sigma_init: initial ``sigma`` of the Gaussian's mean (default 0.3, fixed CEM's std).
+      elite_fraction: the share of the ``N`` samples CEM averages, in ``(0, 1]`` (default 0.1, fixed CEM's).
+    """
+
+    sigma_init: float = 0.3
+    elite_fraction: float = 0.1
+
+    kind: ClassVar[str] = "acem"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        validation.check_half_open_interval("elite_fraction", self.elite_fraction, 0.0, 1.0)
+
+    def sampler_config(self, num_samples: int, temperature: float) -> SamplerConfig:
+        """CEM's sampler: the mean of the top ``elite_fraction`` samples and the std from them (``temperature``
+        is recorded but unused by elite weighting)."""
+        return SamplerConfig(
+            num_samples=num_samples,
+            temperature=temperature,
+            weighting="elite",
+            adapt_std=True,
+            elite_fraction=self.elite_fraction,
+        )
+
+    def to_schedule(self, action: ScheduleAction) -> tuple[Array, ConstantSchedule, Array]:
+        """``(T, ConstantSchedule(sigma), num_clipped)`` for an unbatched action."""
+        sigma, outside = self.sigma_of(action.z)
+        return self.T_of(action.t_index), ConstantSchedule(sigma=sigma), outside
+
+    def describe(self, action: ScheduleAction) -> dict[str, Array]:
+        """The applied parameters by name (for logs): ``T`` and ``sigma``."""
+        T, schedule, _ = self.to_schedule(action)
+        return {"T": T, "sigma": schedule.sigma}
+
+
+Space = ALPSpace | AVPSpace | ACEMSpace
 
 SPACES: dict[str, type] = {}
-"""The registry of scheduler action spaces: ``kind -> class`` (``alp``, ``avp``); every
+"""The registry of scheduler action spaces: ``kind -> class`` (``alp``, ``avp``, ``acem``); every
 config, CLI choice and policy file reads it. Add a space with :func:`register_space`."""
 
 SPACE_LABELS: dict[str, str] = {}
-"""Display name of each registered space (``ALP-MBD``, ``AVP-MBD``)."""
+"""Display name of each registered space (``ALP-MBD``, ``AVP-MBD``, ``ACEM``)."""
 
 
 def register_space(cls: type, label: str) -> type:
@@ -276,3 +335,4 @@ def make_space(kind: str, **params) -> Space:
 
 register_space(ALPSpace, "ALP-MBD")
 register_space(AVPSpace, "AVP-MBD")
+register_space(ACEMSpace, "ACEM")

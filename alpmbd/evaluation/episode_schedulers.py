@@ -163,5 +163,5 @@ def policy_scheduler(
             f"--observation {observation} differs from the observation {own!r} the policy in {folder} was "
             f"trained on; use --observation {own} or leave it out."
         )
-    config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
+    config = policy.space.sampler_config(num_samples, temperature)
     return PolicyScheduler(policy, params, config, own, meta, provenance.portable_path(folder), guard)

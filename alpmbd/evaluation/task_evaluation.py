@@ -33,6 +33,7 @@ from alpmbd import mpc, sampler, validation
 from alpmbd.adaptive.controller import choose_schedule
 from alpmbd.adaptive.policy import SchedulerPolicy
 from alpmbd.adaptive.policy_io import load_policy
+from alpmbd.adaptive.spaces import SPACE_LABELS
 from alpmbd.evaluation import risk, statistics
 from alpmbd.tasks import registry
 
@@ -53,8 +54,8 @@ class TaskPolicy:
 
     @property
     def label(self) -> str:
-        """``ALP-MBD`` or ``AVP-MBD``."""
-        return f"{self.policy.space.kind.upper()}-MBD"
+        """The space's display name: ``ALP-MBD``, ``AVP-MBD`` or ``ACEM``."""
+        return SPACE_LABELS[self.policy.space.kind]
 
     def describe(self) -> dict:
         """JSON-able: kind, path, the policy's task, seed and iteration, and its guard (None without one)."""
@@ -114,7 +115,7 @@ def load_task_policy(
     if name is None and not book.is_dir():
         raise validation.InputError(f"policy folder {book} does not exist (or is not a folder).")
     policy, params, meta = load_policy(path, expect_task=task_name)
-    config = sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
+    config = policy.space.sampler_config(num_samples, temperature)
     return TaskPolicy(policy, params, config, meta, provenance.portable_ref(path), guard)
 
 

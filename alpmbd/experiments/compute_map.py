@@ -17,7 +17,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from alpmbd import mpc, sampler
+from alpmbd import mpc
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.evaluation import oracle
@@ -57,9 +57,7 @@ def oracle_along(
     """
     policy, params, meta = load_policy(policy_dir, expect_task="vehicle")
     task = vehicle.make_task(track, observation=observation_kind(meta))
-    config = mpc.MPCConfig(
-        horizon=horizon, sampler=sampler.SamplerConfig(num_samples=num_samples, temperature=temperature)
-    )
+    config = mpc.MPCConfig(horizon=horizon, sampler=policy.space.sampler_config(num_samples, temperature))
     recorder = _Recorder(AdaptiveController(task, config, policy, params))
     episode = adaptive_run.drive_adaptive(task, recorder, jax.random.key(seed), progress)
     choose = jax.jit(lambda s, p, k: oracle.oracle_choice(task, config, grid, s, p, jax.random.split(k)[0]))

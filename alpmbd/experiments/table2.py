@@ -20,7 +20,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from alpmbd import io, methods, mpc, provenance, sampler, validation
+from alpmbd import io, methods, mpc, provenance, validation
 from alpmbd.adaptive.controller import AdaptiveController
 from alpmbd.adaptive.policy_io import load_policy, observation_kind
 from alpmbd.adaptive.spaces import SPACE_LABELS
@@ -121,7 +121,7 @@ def run_adaptive(config: Table2Config, track: str, progress: bool = True) -> tup
     task = vehicle.make_task(track, observation=observation_kind(meta))
     mpc_config = mpc.MPCConfig(
         horizon=config.horizon,
-        sampler=sampler.SamplerConfig(num_samples=config.num_samples, temperature=config.temperature),
+        sampler=policy.space.sampler_config(config.num_samples, config.temperature),
     )
     controller = AdaptiveController(task, mpc_config, policy, params, deterministic=config.deterministic)
     episodes = []

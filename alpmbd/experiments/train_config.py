@@ -8,7 +8,7 @@ import dataclasses
 import math
 from typing import Any
 
-from alpmbd import mpc, sampler, validation
+from alpmbd import mpc, validation
 from alpmbd.adaptive import ppo
 from alpmbd.adaptive.env import SchedulerEnv
 from alpmbd.adaptive.policy import PolicyConfig, SchedulerPolicy
@@ -16,6 +16,9 @@ from alpmbd.adaptive.spaces import Space, make_space, space_kinds
 from alpmbd.evaluation.episode_schedulers import GUARD_SIGMA_MAX, GUARD_T, GUARD_THRESHOLD
 from alpmbd.tasks import registry, vehicle
 from alpmbd.tasks.vehicle import track_files
+
+SIGMA_SPACES: tuple[str, ...] = ("alp", "acem")
+"""The spaces whose continuous part is one std on a squashed range: ``--sigma-*`` sets it."""
 
 RANDOM_TRACKS = registry.RANDOM_TRACKS
 """The ``track`` value that trains on the distribution of generated tracks."""
@@ -36,7 +39,8 @@ class TrainConfig:
       imports: modules or ``.py`` files imported before the task is looked up (where outside tasks
         register themselves; a resumed run imports them again).
       scheduler: a registered scheduler space (:func:`alpmbd.adaptive.spaces.space_kinds`):
-        ``alp`` (learns ``T, sigma_max``) or ``avp`` (learns ``T, beta0, beta1``).
+        ``alp`` (learns ``T, sigma_max``), ``avp`` (learns ``T, beta0, beta1``) or ``acem`` (learns ``T`` and
+        CEM's initial std ``sigma``, solved by CEM).
       track: ``random`` (default): every episode drives a track drawn from a bank of
         ``train_tracks`` generated training tracks (:func:`alpmbd.tasks.vehicle.seed_sets.training_bank`,
         seeds disjoint from every evaluation set); or one fixed track, a registered name
@@ -44,12 +48,12 @@ class TrainConfig:
       train_tracks: size of the bank of generated tracks (with ``track = random``), >= 1.
       sigma_param: ALP's ``sigma_max`` parameterization, ``squash`` (a bijection onto its range,
         no clipping) or ``clip`` (the clipped Gaussian of runs made before it existed).
-      sigma_init: ALP's initial ``sigma_max`` (the centre of the policy's first distribution
-        over it), strictly inside the space's range ``(0.05, 3.0)`` with ``squash``; the
-        default 1.8 is the paper's fixed LP-MBD value. Ignored by ``avp``.
-      sigma_low, sigma_high: the range of ``sigma_max`` ALP may apply, ``0 < sigma_low < sigma_high``
-        (default ``(0.05, 3.0)``); a floor above 0.05 keeps a policy off the small values that
-        collide. Ignored by ``avp``.
+      sigma_init: ALP's initial ``sigma_max`` (``acem``: CEM's initial std; the centre of the policy's first
+        distribution over it), strictly inside the space's range ``(0.05, 3.0)`` with ``squash``; the
+        default 1.8 is the paper's fixed LP-MBD value (fixed CEM's std is 0.3). Ignored by ``avp``.
+      sigma_low, sigma_high: the range of ``sigma_max`` (``acem``: of CEM's std) the policy may apply,
+        ``0 < sigma_low < sigma_high`` (default ``(0.05, 3.0)``); a floor above 0.05 keeps a policy off the
+        small values that collide. Ignored by ``avp``.
       observation: what the scheduler sees, ``paper`` (the paper's 5 inputs) or ``preview``
         (:meth:`alpmbd.tasks.vehicle.VehicleTask.observation`).
       w_T: compute-penalty weight of ``r - w_T T / T_max``, >= 0.
@@ -151,7 +155,7 @@ class TrainConfig:
                 "sigma_low": self.sigma_low,
                 "sigma_high": self.sigma_high,
             }
-            if self.scheduler == "alp"
+            if self.scheduler in SIGMA_SPACES
             else {}
         )
         return make_space(self.scheduler, T_min=self.T_min, T_max=self.T_max, **extra)
@@ -183,7 +187,7 @@ class TrainConfig:
         """The training environment and the policy."""
         mpc_config = mpc.MPCConfig(
             horizon=self.horizon,
-            sampler=sampler.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature),
+            sampler=self.space().sampler_config(self.num_samples, self.temperature),
         )
         env = SchedulerEnv(self.make_task(), mpc_config, self.space(), self.w_T, self.training_guard())
         return env, SchedulerPolicy(self.space(), self.policy_config())
