@@ -110,6 +110,7 @@ def test_the_feasibility_checker_fails_on_a_blocked_scenario_and_passes_every_ge
     assert traffic.scenario_set("val", 4)[1].vehicles != traffic.scenario_set("test", 4)[1].vehicles
     # the fresh sealed sets: their own seeds (no scenario of test or ood again), ood2 from the shifted ranges
     assert traffic.scenario_set("test2", 4)[1].vehicles != traffic.scenario_set("test", 4)[1].vehicles
+    assert traffic.scenario_set("test3", 4)[1].vehicles != traffic.scenario_set("test2", 4)[1].vehicles
     ood2 = traffic.scenario_set("ood2", 4)
     assert ood2[1].vehicles != traffic.scenario_set("ood", 4)[1].vehicles
     assert ood2 == tuple(
@@ -185,7 +186,7 @@ def test_the_registry_builds_it_marks_the_sealed_sets_and_train_refuses_them():
     with pytest.raises(InputError, match="test2 is a sealed set: train on train"):
         TrainConfig(task="traffic", task_options=(("scenarios", "test2"),))
     with pytest.raises(
-        InputError, match="scenarios must be train, val, test, ood, test2, ood2 or comma-separated .json"
+        InputError, match="scenarios must be train, val, test, ood, test2, ood2, test3, ood3 or comma-separated .json"
     ):
         registry.make_task("traffic", {"scenarios": "everything"})
 

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from alpmbd import mpc, plotting, sampler
+from alpmbd import mpc, plotting
 from alpmbd.adaptive.controller import choose_schedule
 from alpmbd.evaluation import batched_episodes, statistics, task_evaluation
 from alpmbd.tasks import registry
@@ -56,7 +56,7 @@ def record(policy_dir: str, set_name: str, count: int, guard: bool = False) -> d
     ``kind``. ``guard``: with the guard of ``alpmbd evaluate --guard`` (its defaults)."""
     task = registry.make_task("traffic", {"scenarios": set_name, "count": count})
     policy = task_evaluation.load_task_policy(policy_dir, "traffic", 100, 0.03)
-    config = mpc.MPCConfig(horizon=50, sampler=sampler.SamplerConfig(num_samples=100, temperature=0.03))
+    config = mpc.MPCConfig(horizon=50, sampler=policy.sampler)  # the policy space's sampler (ACEM: CEM's)
     num_steps = task.max_steps
     columns = jnp.asarray(ttc_columns())
     fallback = (
@@ -172,7 +172,7 @@ def plot(recs: list[dict], labels: list[str], path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policies", nargs="+")
-    parser.add_argument("--set", required=True, choices=("val", "test", "ood", "test2", "ood2"))
+    parser.add_argument("--set", required=True, choices=("val", "test", "ood", "test2", "ood2", "test3", "ood3"))
     parser.add_argument("--count", type=int, default=200)
     parser.add_argument("--guard", action="store_true", help="drive with evaluate --guard's guard")
     parser.add_argument("--out", required=True)

@@ -9,7 +9,9 @@ shifted :data:`SHIFTED` of the ``ood`` set). Seed sets, disjoint as the tracks' 
 * ``test``: 30,000 + i, and ``ood``: 40,000 + i with the shifted ranges (sealed: looked at once; both
   were opened for the first recipe chosen on ``val``);
 * ``test2``: 50,000 + i, and ``ood2``: 60,000 + i with the shifted ranges: fresh sealed sets for a
-  recipe chosen on ``val`` after ``test`` and ``ood`` were opened.
+  recipe chosen on ``val`` after ``test`` and ``ood`` were opened (opened for round 3's recipe);
+* ``test3``: 70,000 + i, and ``ood3``: 80,000 + i with the shifted ranges: fresh sealed sets for a
+  scheduler chosen on ``val`` after ``test2`` and ``ood2`` were opened.
 
 Scenario ``i`` of a set has kind ``KINDS[i % 4]``, so every set is balanced.
 
@@ -31,11 +33,20 @@ from alpmbd.tasks.traffic.scenarios import KINDS, OtherVehicle, Scenario
 from alpmbd.tasks.vehicle.collision import obb_overlap
 from alpmbd.tasks.vehicle.dynamics import VehicleParams
 
-SET_SEEDS = {"train": 0, "val": 20_000, "test": 30_000, "ood": 40_000, "test2": 50_000, "ood2": 60_000}
+SET_SEEDS = {
+    "train": 0,
+    "val": 20_000,
+    "test": 30_000,
+    "ood": 40_000,
+    "test2": 50_000,
+    "ood2": 60_000,
+    "test3": 70_000,
+    "ood3": 80_000,
+}
 """First seed of each scenario set."""
-SEALED = ("test", "ood", "test2", "ood2")
+SEALED = ("test", "ood", "test2", "ood2", "test3", "ood3")
 """The sets judged once."""
-SHIFTED_SETS = ("ood", "ood2")
+SHIFTED_SETS = ("ood", "ood2", "ood3")
 """The sets drawn from the shifted ranges (:data:`SHIFTED`)."""
 MAX_DRAWS = 50
 """Draws per scenario before the generator gives up (a sentence, never a silent bad scenario)."""

@@ -36,7 +36,7 @@ class TrafficOptions:
     """The traffic task's options (``--task-option KEY=VALUE``).
 
     Attributes:
-      scenarios: ``train`` (default), ``val``, the sealed ``test``, ``ood``, ``test2`` or ``ood2``
+      scenarios: ``train`` (default), ``val``, the sealed ``test``, ``ood``, ``test2``, ``ood2``, ``test3`` or ``ood3``
         (evaluation only), or comma-separated scenario files.
       count: scenarios drawn from a seed set, >= 1.
       max_vehicles: other vehicles a state has room for, >= the most any scenario has.
@@ -48,8 +48,8 @@ class TrafficOptions:
 
     @property
     def sealed_set(self) -> str | None:
-        """The sealed set these options name (``test``, ``ood``, ``test2``, ``ood2``), or None: ``train``
-        refuses one."""
+        """The sealed set these options name (``test``, ``ood``, ``test2``, ``ood2``, ``test3``, ``ood3``), or
+        None: ``train`` refuses one."""
         return self.scenarios if self.scenarios in SEALED else None
 
 
