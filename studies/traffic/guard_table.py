@@ -5,8 +5,8 @@ Run from the repository root: ``python studies/traffic/guard_table.py BOOK SWEEP
 study's book of ``alpmbd evaluate`` runs on one set (``results/evals/traffic-<set>/evaluations.jsonl``), ``SWEEP``
 the set's fixed-schedule sweep folder (its ``points.jsonl``). ``NAME`` picks runs of the book (default: every
 run whose name does not start with ``guard-lp-``, ``guard-vp-``, ``guard-cem-`` or ``guard-mppi-``; those are the
-guarded fixed schedules, the second front). Every run drives the same scenarios with the same keys, so every
-difference is paired by scenario.
+guarded fixed schedules, the second front; a ``SWEEP`` folder without ``points.jsonl`` leaves the first front out).
+Every run drives the same scenarios with the same keys, so every difference is paired by scenario.
 
 For every candidate: mean ``T`` (the guard's fallback levels included), mean reward with its 95% interval, the
 worst episode, the mean of the worst 10%, the collision rate, the share of steps where the guard fired, and,
@@ -48,13 +48,16 @@ def against(front: dict[str, tuple[dict, list]], summary: dict, episodes: list[d
 def main(argv: list[str]) -> None:
     book_path, sweep = Path(argv[0]), Path(argv[1])
     book = records.read_book(book_path)
-    points = records.read_book(sweep / "points.jsonl")
+    swept = (sweep / "points.jsonl").is_file()  # a sealed set's sweep may come after its evaluations
+    points = records.read_book(sweep / "points.jsonl") if swept else {}
     fixed = {n: (p["summary"], p["episodes"]) for n, p in points.items() if p["scheduler"]["kind"] == "fixed"}
     guarded = {
         n: (book[n]["summary"]["summary"], book[n]["episodes"]["episodes"]) for n in book if n.startswith(GUARDED_FIXED)
     }
     names = argv[2:] or [n for n in book if not n.startswith(GUARDED_FIXED)]
     print(f"### {book_path} against the fixed schedules of {sweep} and the guarded fixed schedules of the book\n")
+    if not swept:
+        print(f"{sweep} holds no sweep yet: the first front's columns say `not run`.\n")
     print(
         "| run | mean T | reward (95% CI) | worst | worst 10% | collision rate | guard fired (steps) | "
         "trails most, fixed schedules with as much T | above all | trails most, guarded fixed with as much T | "
@@ -64,7 +67,7 @@ def main(argv: list[str]) -> None:
     for name in names + list(guarded):
         s, episodes = book[name]["summary"]["summary"], book[name]["episodes"]["episodes"]
         fire = s.get("guard_fire_rate")
-        worst_fixed, met_fixed = against(fixed, s, episodes)
+        worst_fixed, met_fixed = against(fixed, s, episodes) if swept else ("not run", "-")
         others = {n: v for n, v in guarded.items() if n != name}
         worst_guarded, met_guarded = against(others, s, episodes)
         print(
