@@ -77,7 +77,12 @@ def test_old_run_folders_and_the_shipped_policies_still_load():
         assert config.sigma_low > 0 and config.ppo.reward_scale > 0
         assert record["curve"]["iteration"][-1] == meta["iteration"]
         assert config.guard == name_of(source).startswith("traffic-guard-")  # only round 3's runs trained with it
-    assert (len(vehicle), len(traffic)) == (9, 20)  # round 3: w_T 0.1 and 0.3 (seed 0); round 4: narrow, seeds 0-2
+        # round 5's adaptive CEM is the only ACEM scheduler, and solves with CEM's elites
+        acem = name_of(source).startswith("traffic-acem-")
+        assert (policy.space.kind == "acem") == acem == (config.scheduler == "acem")
+        assert (policy.space.sampler_config(8, 0.1).weighting == "elite") == acem
+    # round 3: w_T 0.1 and 0.3 (seed 0); round 4: narrow, seeds 0-2; round 5: acem, seeds 0-2, w_T 0.1 and 0.3
+    assert (len(vehicle), len(traffic)) == (9, 25)
 
 
 def name_of(source) -> str:
