@@ -210,24 +210,14 @@ def batch_unit(config: EvaluateConfig, b: int) -> dict:
     return task_evaluation.run_batch(_worker_batches(config), b)
 
 
-def _sigmas(text: str | None) -> tuple[float, ...] | None:
-    """``--oracle-sigmas 0.1,0.3`` as floats (their range is checked by the oracle's grid)."""
+def _number_list(text: str | None, flag: str, cast: type, what: str) -> tuple | None:
+    """``--flag 3,9`` as a tuple of ``cast`` values (their range and order are checked by the oracle's grid)."""
     if text is None:
         return None
     try:
-        return tuple(float(x) for x in text.split(","))
+        return tuple(cast(x) for x in text.split(","))
     except ValueError:
-        raise validation.InputError(f"--oracle-sigmas must be comma-separated numbers, got {text!r}.") from None
-
-
-def _Ts(text: str | None) -> tuple[int, ...] | None:
-    """``--oracle-Ts 3,9`` as integers (their range and order are checked by the oracle's grid)."""
-    if text is None:
-        return None
-    try:
-        return tuple(int(x) for x in text.split(","))
-    except ValueError:
-        raise validation.InputError(f"--oracle-Ts must be comma-separated whole numbers, got {text!r}.") from None
+        raise validation.InputError(f"{flag} must be comma-separated {what}, got {text!r}.") from None
 
 
 def _cmd(args: argparse.Namespace) -> int:
@@ -257,8 +247,8 @@ def _cmd(args: argparse.Namespace) -> int:
         oracle_outcome=args.oracle_outcome,
         oracle_segment=args.oracle_segment,
         oracle_window=args.oracle_window,
-        oracle_sigmas=_sigmas(args.oracle_sigmas),
-        oracle_Ts=_Ts(args.oracle_Ts),
+        oracle_sigmas=_number_list(args.oracle_sigmas, "--oracle-sigmas", float, "numbers"),
+        oracle_Ts=_number_list(args.oracle_Ts, "--oracle-Ts", int, "whole numbers"),
         against=tuple(p for p in (args.against or "").split(",") if p),
         task=args.task or registry.VEHICLE,
         task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
