@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from alpmbd import cli, mpc, sampler, schedules, validation
+from alpmbd import cli, methods, mpc, sampler, schedules, validation
 from alpmbd.evaluation import batched_episodes, oracle
 from alpmbd.evaluation import lookahead_oracle as la
 from alpmbd.experiments import evaluate
@@ -43,6 +43,47 @@ def test_a_one_point_grid_drives_the_fixed_schedules_own_episode():
     np.testing.assert_allclose(np.asarray(got.controls), np.asarray(want.controls), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(np.asarray(got.metrics.reward), np.asarray(want.metrics.reward), rtol=1e-5, atol=1e-6)
     assert np.all(np.asarray(got.info.T)[np.asarray(got.valid)] == 4)
+
+
+def test_a_one_point_cem_grid_with_a_guard_drives_the_guarded_fixed_cems_own_episode():
+    task = vehicle.make_task(ROAD)
+    key = jax.random.key(6)
+    cem = mpc.MPCConfig(horizon=H, sampler=methods.cem(num_samples=8, temperature=0.1).config)
+    guard = mpc.Guard.lp(1e9, 3, 0.4)  # fires at every step: every solve is followed by the fallback's
+    grid = la.LookaheadGrid(Ts=(4,), sigmas=(0.3,), probes=1, segment=5, window=7, schedule="constant")
+    got = jax.jit(lambda: la.lookahead_episode(task, cem, grid, key, task.reset(), STEPS, guard))()
+    choose = lambda state, k: (4, schedules.ConstantSchedule(0.3))  # noqa: E731
+    want = jax.jit(lambda: mpc.run_scheduled_episode(task, cem, key, task.reset(), STEPS, choose, guard))()
+    valid = np.asarray(got.valid)
+    np.testing.assert_array_equal(valid, np.asarray(want.valid))
+    np.testing.assert_allclose(np.asarray(got.controls), np.asarray(want.controls), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(got.metrics.reward), np.asarray(want.metrics.reward), rtol=1e-5, atol=1e-6)
+    assert np.all(np.asarray(got.info.extra_T)[valid] == 3) and np.all(np.asarray(got.info.T)[valid] == 4)
+    np.testing.assert_allclose(np.asarray(got.info.sigma_max)[valid], 0.3)
+    # the fallback's plan was applied at some steps, so without the guard the episode is another one
+    assert np.asarray(got.info.fallback)[valid].any()
+    bare = jax.jit(lambda: la.lookahead_episode(task, cem, grid, key, task.reset(), STEPS))()
+    assert not np.allclose(np.asarray(bare.controls), np.asarray(got.controls))
+    assert np.all(np.asarray(bare.info.extra_T) == 0)
+
+
+def test_evaluate_builds_the_guarded_cem_oracle_and_refuses_the_method_elsewhere():
+    config = evaluate.EvaluateConfig(
+        oracle=True, oracle_outcome="lookahead", oracle_method="cem", task="traffic", guard=True
+    )
+    made = config.scheduler()
+    assert made.grid.schedule == "constant" and made.grid.sigmas == (methods.DEFAULT_BASELINE_SIGMA,)
+    assert (made.sampler.weighting, made.sampler.adapt_std) == ("elite", True)
+    d = made.describe()
+    assert d["schedule"] == "constant" and d["weighting"] == "elite" and d["guard"]["T"] == made.guard.T
+    lp = evaluate.EvaluateConfig(oracle=True, oracle_outcome="lookahead", task="traffic").scheduler()
+    assert lp.guard is None and "schedule" not in lp.describe() and "guard" not in lp.describe()
+    with pytest.raises(validation.InputError, match="--oracle-method cem applies to --oracle with --oracle-outcome"):
+        evaluate.EvaluateConfig(oracle=True, oracle_method="cem", task="traffic")
+    with pytest.raises(validation.InputError, match="oracle method"):
+        evaluate.EvaluateConfig(oracle=True, oracle_outcome="lookahead", oracle_method="mppi", task="traffic")
+    with pytest.raises(validation.InputError, match="not to the plan oracle"):
+        evaluate.EvaluateConfig(oracle=True, task="traffic", guard=True)
 
 
 def test_everything_suffices_at_a_loose_tolerance_so_the_cheapest_point_drives_every_segment():

@@ -24,8 +24,15 @@ segment starts from). Choosing per segment rather than per step is the price of 
 closed-loop outcome: one step's choice moves the next steps' reward by less than the solves'
 noise, so a per-step look-ahead would need far more probes than a segment's.
 
-Compute is counted as the applied solves' levels (``T`` per step), as for every scheduler;
-the probes are the price of knowing the answer (:attr:`LookaheadGrid.probe_levels_per_step`).
+Compute is counted as the applied solves' levels (``T`` per step, a guard's fallback levels
+added), as for every scheduler; the probes are the price of knowing the answer
+(:attr:`LookaheadGrid.probe_levels_per_step`).
+
+The grid's ``schedule`` says what its second axis is: LP-MBD's ``sigma_max`` (``"lp"``), or the
+std of a constant schedule (``"constant"``: CEM's initial std with CEM's sampler settings, the
+oracle over fixed CEM's ``T``). An optional :class:`~alpmbd.mpc.Guard` runs after every solve,
+the probes' and the applied steps' alike, as it does for a guarded fixed schedule; so a one-point
+grid with a guard drives the guarded fixed schedule's own episode.
 """
 
 from __future__ import annotations
@@ -43,6 +50,8 @@ from alpmbd.tasks.base import MPCTask
 
 Array = jax.Array
 
+GRID_SCHEDULES = ("lp", "constant")
+"""What a grid's second axis is: LP-MBD's ``sigma_max`` or a constant schedule's std (CEM's initial std)."""
 LOOKAHEAD_PROBE_KEY = 0x1A4EAD
 """Folded into an episode's key for the look-ahead probes (the applied steps use the episode key itself)."""
 
@@ -53,11 +62,13 @@ class LookaheadGrid:
 
     Attributes:
       Ts: ``T`` values, each >= 2, increasing.
-      sigmas: LP ``sigma_max`` values, each > 0.
+      sigmas: the schedule's top std: LP ``sigma_max`` values (``schedule="lp"``) or constant stds
+        (``"constant"``, e.g. CEM's initial std), each > 0.
       probes: closed-loop probes per grid point and segment, >= 1.
       segment: control steps one choice is applied for, >= 1.
       window: closed-loop steps a probe runs, >= ``segment``.
       tolerance: relative shortfall from the best outcome still counted sufficient, in [0, 1).
+      schedule: ``"lp"`` or ``"constant"``, the schedule family of :attr:`sigmas`.
     """
 
     Ts: tuple[int, ...] = ORACLE_TS
@@ -66,9 +77,11 @@ class LookaheadGrid:
     segment: int = 20
     window: int = 40
     tolerance: float = 0.02
+    schedule: str = "lp"
 
     def __post_init__(self) -> None:
         check_grid(self.Ts, self.sigmas, self.probes, self.tolerance)
+        validation.check_choice("oracle schedule", self.schedule, GRID_SCHEDULES)
         validation.check_int_at_least("oracle segment (steps)", self.segment, 1)
         if not isinstance(self.window, int) or self.window < self.segment:
             raise validation.InputError(
@@ -80,6 +93,12 @@ class LookaheadGrid:
     def probe_levels_per_step(self) -> float:
         """Noise levels the probes cost per applied step: ``probes * window / segment * len(sigmas) * sum(T - 1)``."""
         return self.probes * self.window / self.segment * len(self.sigmas) * sum(T - 1 for T in self.Ts)
+
+    def make_schedule(self, sigma: Array | float) -> schedules.Schedule:
+        """The grid's schedule at top std ``sigma`` (traced or not)."""
+        if self.schedule == "lp":
+            return schedules.LPSchedule(sigma)
+        return schedules.ConstantSchedule(sigma)
 
 
 def _keys(key: Array, t: Array) -> tuple[Array, Array]:
@@ -98,9 +117,11 @@ def drive_steps(
     n: int,
     T: Array | int,
     schedule: schedules.Schedule,
+    guard: mpc.Guard | None = None,
 ):
     """``n`` (static) closed-loop steps at a fixed ``(T, schedule)`` from ``state`` and warm start ``plan`` ``(H, nu)``,
-    step ``t0 + i`` solving with the solve key of ``fold_in(key, t0 + i)``. Pure.
+    step ``t0 + i`` solving with the solve key of ``fold_in(key, t0 + i)`` (and ``guard``, if given, after every
+    solve, as :func:`alpmbd.mpc.run_scheduled_episode` applies it). Pure.
 
     Returns ``((state, plan), (states, controls, metrics, info, valid))``, the per-step parts with a
     leading axis ``n``; ``valid`` is False for steps taken after the episode was done (reward 0).
@@ -110,6 +131,8 @@ def drive_steps(
         state, plan = carry
         _, k_solve = _keys(key, t0 + i)
         u, full, info = mpc.plan_step(task, config, k_solve, state, plan, T, schedule)
+        if guard is not None:
+            u, full, info = mpc.guard_step(task, config, guard, k_solve, state, plan, full, info)
         new_state, metrics = task.step(state, u)
         return (new_state, mpc.shift_plan(full)), (new_state, u, metrics, info, ~state.done)
 
@@ -117,7 +140,14 @@ def drive_steps(
 
 
 def segment_outcomes(
-    task: MPCTask, config: mpc.MPCConfig, grid: LookaheadGrid, key: Array, t0: Array, state, plan: Array
+    task: MPCTask,
+    config: mpc.MPCConfig,
+    grid: LookaheadGrid,
+    key: Array,
+    t0: Array,
+    state,
+    plan: Array,
+    guard: mpc.Guard | None = None,
 ) -> Array:
     """The mean summed task reward of ``grid.window`` closed-loop steps at every grid point. Pure.
 
@@ -131,7 +161,7 @@ def segment_outcomes(
 
         def probe(sigma, k, T=T):
             _, (_, _, metrics, _, _) = drive_steps(
-                task, config, k, t0, state, plan, grid.window, T, schedules.LPSchedule(sigma)
+                task, config, k, t0, state, plan, grid.window, T, grid.make_schedule(sigma), guard
             )
             return jnp.sum(metrics.reward)
 
@@ -141,19 +171,33 @@ def segment_outcomes(
 
 
 def lookahead_choice(
-    task: MPCTask, config: mpc.MPCConfig, grid: LookaheadGrid, key: Array, t0: Array, state, plan: Array
+    task: MPCTask,
+    config: mpc.MPCConfig,
+    grid: LookaheadGrid,
+    key: Array,
+    t0: Array,
+    state,
+    plan: Array,
+    guard: mpc.Guard | None = None,
 ) -> tuple[Array, Array]:
-    """The oracle's ``(T, sigma_max)`` for the segment starting at step ``t0`` (module docstring). Pure."""
-    outcome = segment_outcomes(task, config, grid, key, t0, state, plan)
+    """The oracle's ``(T, sigma)`` for the segment starting at step ``t0`` (module docstring). Pure."""
+    outcome = segment_outcomes(task, config, grid, key, t0, state, plan, guard)
     cost = jnp.repeat(jnp.asarray(grid.Ts, jnp.int32), len(grid.sigmas))
     pick = cheapest_sufficient(cost, outcome, grid.tolerance)
     return cost[pick], jnp.tile(jnp.asarray(grid.sigmas, jnp.float32), len(grid.Ts))[pick]
 
 
 def lookahead_episode(
-    task: MPCTask, config: mpc.MPCConfig, grid: LookaheadGrid, key: Array, state0, num_steps: int
+    task: MPCTask,
+    config: mpc.MPCConfig,
+    grid: LookaheadGrid,
+    key: Array,
+    state0,
+    num_steps: int,
+    guard: mpc.Guard | None = None,
 ) -> mpc.EpisodeResult:
-    """A whole episode of the look-ahead oracle, at most ``num_steps`` (static) steps. Pure.
+    """A whole episode of the look-ahead oracle, at most ``num_steps`` (static) steps, ``guard`` (if given) after
+    every solve. Pure.
 
     The rows are those of :func:`alpmbd.mpc.run_episode` (``num_steps`` of them, ``valid`` marking the
     steps taken, the final state after the end); ``info.T`` and ``info.sigma_max`` hold each step's choice.
@@ -165,8 +209,8 @@ def lookahead_episode(
 
     def segment(state, plan, s):
         t0 = s * S
-        T, sigma = lookahead_choice(task, config, grid, key, t0, state, plan)
-        return drive_steps(task, config, key, t0, state, plan, S, T, schedules.LPSchedule(sigma))
+        T, sigma = lookahead_choice(task, config, grid, key, t0, state, plan, guard)
+        return drive_steps(task, config, key, t0, state, plan, S, T, grid.make_schedule(sigma), guard)
 
     shapes = jax.eval_shape(segment, state0, plan0, jnp.int32(0))[1]
     buffers = jax.tree_util.tree_map(lambda x: jnp.zeros((n_seg, *x.shape), x.dtype), shapes)
@@ -201,19 +245,23 @@ class LookaheadOracleScheduler:
     """The look-ahead oracle as a scheduler of :func:`alpmbd.evaluation.batched_episodes.evaluate_episodes`.
 
     Its episodes' ``mean_T`` is the applied compute, ``ms_per_step`` the measured latency of one
-    LP-MBD solve at each step's ``T`` (the probes are not timed: they are not the controller's cost).
+    solve of the grid's schedule at each step's ``T`` (the probes are not timed: they are not the
+    controller's cost). ``sampler`` is every solve's sampler (CEM's for a ``"constant"`` grid of CEM's
+    stds); ``guard``, if given, runs after every solve (module docstring).
     """
 
     grid: LookaheadGrid
     sampler: sampler_lib.SamplerConfig
+    guard: mpc.Guard | None = None
 
     label = "Look-ahead oracle"
     observation = "paper"
 
     def describe(self) -> dict:
-        """JSON-able: kind, outcome, grid, probes, segment, window, tolerance."""
+        """JSON-able: kind, outcome, grid, probes, segment, window, tolerance; the grid's schedule and the guard
+        where they are not the defaults (LP-MBD, none), so the records of earlier oracles keep their keys."""
         g = self.grid
-        return {
+        out = {
             "kind": "oracle",
             "outcome": "closed-loop look-ahead",
             "Ts": list(g.Ts),
@@ -224,14 +272,27 @@ class LookaheadOracleScheduler:
             "tolerance": g.tolerance,
             "probe_levels_per_step": g.probe_levels_per_step,
         }
+        if g.schedule != "lp":
+            out["schedule"] = g.schedule
+            out["weighting"] = self.sampler.weighting
+            out["adapt_std"] = self.sampler.adapt_std
+        if self.guard is not None:
+            out["guard"] = self.guard.describe()
+        return out
 
     def episode_fn(self, task, config, num_steps: int):
         """``episode(state0, key) -> EpisodeResult`` (:func:`lookahead_episode`)."""
-        return lambda state0, key: lookahead_episode(task, config, self.grid, key, state0, num_steps)
+        return lambda state0, key: lookahead_episode(task, config, self.grid, key, state0, num_steps, self.guard)
 
     def applied_latency(self, task, config, track, T: int, calls: int, seed: int) -> float:
-        """Median ms of one LP-MBD solve at ``T`` (the applied compute of a step that chose ``T``)."""
+        """Median ms of one solve of the grid's schedule at ``T`` (the applied compute of a step that chose ``T``)."""
+        from alpmbd import methods as methods_lib
         from alpmbd.evaluation import batched_episodes as be
 
-        fixed = be.FixedScheduler(mpc_method(self.sampler, float(self.grid.sigmas[0])), T)
+        sigma = float(self.grid.sigmas[0])
+        if self.grid.schedule == "lp":
+            method = mpc_method(self.sampler, sigma)
+        else:
+            method = methods_lib.Method("constant", schedules.ConstantSchedule(sigma), self.sampler)
+        fixed = be.FixedScheduler(method, T)
         return be.fixed_latency(task, fixed, config, track, calls, seed)[T]["median_ms"]

@@ -249,6 +249,7 @@ def _cmd(args: argparse.Namespace) -> int:
         oracle_window=args.oracle_window,
         oracle_sigmas=_number_list(args.oracle_sigmas, "--oracle-sigmas", float, "numbers"),
         oracle_Ts=_number_list(args.oracle_Ts, "--oracle-Ts", int, "whole numbers"),
+        oracle_method=args.oracle_method,
         against=tuple(p for p in (args.against or "").split(",") if p),
         task=args.task or registry.VEHICLE,
         task_options=tuple(registry.parse_option(o) for o in args.task_options or ()),
@@ -382,6 +383,12 @@ def add_subcommand(subparsers) -> None:
         default=None,
         metavar="T,...",
         help="the T values the oracle chooses among, each >= 2, increasing [3,5,9,13,17,25]",
+    )
+    p.add_argument(
+        "--oracle-method",
+        default="lp",
+        help="lookahead: the oracle's solver, lp (--oracle-sigmas are sigma_max) or cem (CEM's sampler, "
+        "--oracle-sigmas its initial std [0.3]); with --guard on a non-vehicle task, guarded [lp]",
     )
     p.add_argument(
         "--against",

@@ -30,6 +30,8 @@ from alpmbd.evaluation.track_sets import (
 from alpmbd.experiments import method_args
 from alpmbd.tasks import registry, vehicle
 
+ORACLE_METHODS = ("lp", "cem")
+"""The look-ahead oracle's solvers (``--oracle-method``)."""
 PARAM_FIELDS = ("sigma_max", "beta0", "beta1")
 """Method parameters :class:`EvaluateConfig` keeps as fields of their own (as its ``config.json`` records them);
 every other one is in ``params``."""
@@ -77,6 +79,10 @@ class EvaluateConfig:
         grid's default, :data:`~alpmbd.evaluation.oracle.ORACLE_SIGMAS` (chosen on the vehicle's val).
       oracle_Ts: the ``T`` values the oracle chooses among (each >= 2, increasing); None: the grid's
         default, :data:`~alpmbd.evaluation.oracle.ORACLE_TS`.
+      oracle_method: the look-ahead oracle's solver: ``lp`` (LP-MBD, ``oracle_sigmas`` its ``sigma_max``) or
+        ``cem`` (CEM with its sampler settings, ``oracle_sigmas`` its initial std; default
+        :data:`~alpmbd.methods.DEFAULT_BASELINE_SIGMA`): the oracle over fixed CEM's ``T``. With ``guard``
+        (a non-vehicle ``task``), the guard runs after each of the oracle's solves, as for a guarded method.
       against: ``alpmbd evaluate`` folders on the same episodes, each a comparator: the summary
         gets the risk of this controller against it (:func:`alpmbd.evaluation.risk.compare`).
       task: a registered schedulable task (:mod:`alpmbd.tasks.registry`); ``vehicle`` (default) runs on
@@ -117,6 +123,7 @@ class EvaluateConfig:
     oracle_window: int = 40
     oracle_sigmas: tuple[float, ...] | None = None
     oracle_Ts: tuple[int, ...] | None = None
+    oracle_method: str = "lp"
     against: tuple[str, ...] = ()
     task: str = "vehicle"
     task_options: tuple[tuple[str, Any], ...] = ()
@@ -162,6 +169,11 @@ class EvaluateConfig:
                 raise validation.InputError("--best-of applies to --method, not to --policy or --oracle.")
             validation.check_int_at_least("best-of k", self.best_of, 2)
         validation.check_choice("oracle outcome", self.oracle_outcome, ORACLE_OUTCOMES)
+        validation.check_choice("oracle method", self.oracle_method, ORACLE_METHODS)
+        if self.oracle_method != "lp" and not (self.oracle and self.oracle_outcome == "lookahead"):
+            raise validation.InputError(
+                f"--oracle-method {self.oracle_method} applies to --oracle with --oracle-outcome lookahead."
+            )
         if self.oracle:
             self.oracle_grid()  # checks the tolerance and probes
         given = self.method_params()
@@ -191,9 +203,10 @@ class EvaluateConfig:
                 raise validation.InputError(
                     "--guard applies to --policy on the vehicle task, not to --method or --oracle."
                 )
-            if self.method is None:
+            if self.method is None and self.oracle_outcome != "lookahead":
                 raise validation.InputError(
-                    f"--guard applies to --policy or --method on task {self.task!r}, not to --oracle."
+                    f"--guard applies to --policy, --method or the look-ahead --oracle on task {self.task!r}, not "
+                    "to the plan oracle."
                 )
         if self.guard and self.best_of is not None:
             raise validation.InputError("--guard applies to one solve per step, not to --best-of.")
@@ -213,11 +226,14 @@ class EvaluateConfig:
         if self.oracle_Ts is not None:
             sigmas["Ts"] = self.oracle_Ts
         if self.oracle_outcome == "lookahead":
+            if self.oracle_method == "cem" and self.oracle_sigmas is None:
+                sigmas["sigmas"] = (methods.DEFAULT_BASELINE_SIGMA,)
             return lookahead_lib.LookaheadGrid(
                 probes=self.oracle_probes,
                 segment=self.oracle_segment,
                 window=self.oracle_window,
                 tolerance=self.oracle_tolerance,
+                schedule="constant" if self.oracle_method == "cem" else "lp",
                 **sigmas,
             )
         return oracle_lib.OracleGrid(probes=self.oracle_probes, tolerance=self.oracle_tolerance, **sigmas)
@@ -241,7 +257,9 @@ class EvaluateConfig:
         if self.oracle:
             config = sampler_lib.SamplerConfig(num_samples=self.num_samples, temperature=self.temperature)
             if self.oracle_outcome == "lookahead":
-                return lookahead_lib.LookaheadOracleScheduler(self.oracle_grid(), config)
+                if self.oracle_method == "cem":  # CEM's elites and std update, as the fixed method runs
+                    config = methods.cem(num_samples=self.num_samples, temperature=self.temperature).config
+                return lookahead_lib.LookaheadOracleScheduler(self.oracle_grid(), config, self.policy_guard())
             return oracle_lib.OracleScheduler(self.oracle_grid(), config)
         params = self.method_params()
         T = DEFAULT_T if self.T is None else self.T
