@@ -35,6 +35,11 @@ def main(argv: list[str]) -> None:
     book_path, sweep = Path(argv[0]), Path(argv[1])
     book = records.read_book(book_path)
     names = argv[2:] or list(book)
+    if not (sweep / "sweep.json").is_file():
+        raise SystemExit(
+            f"{sweep}/sweep.json is missing: rerun the set's sweep command (with its points.jsonl there it "
+            "evaluates nothing and writes sweep.json again)."
+        )
     target = {p["name"]: p for p in io.read_json(sweep / "sweep.json")["target"]["policies"]}
     counts = None
     print(f"### Candidates of {book_path} against the fixed schedules of {sweep}\n")
