@@ -198,5 +198,7 @@ def test_an_acem_step_is_the_fixed_cem_solve_at_the_chosen_T_and_std(tmp_path):
     policy_io.save_policy(tmp_path, policy, policy.init(jax.random.PRNGKey(0)), {"task": "point-gate"})
     loaded = task_evaluation.load_task_policy(tmp_path, "point-gate", 16, 0.1)
     assert loaded.label == "ACEM" and loaded.sampler == dataclasses.replace(cem.config, temperature=0.1)
+    described = loaded.describe()  # what an evaluation's summary.json records of the policy
+    assert (described["scheduler"], described["T_range"]) == ("acem", [2, 8]) and described["task"] == "point-gate"
     with pytest.raises(InputError, match=r"elite_fraction must lie in \(0, 1\], got 0"):
         ACEMSpace(elite_fraction=0.0)

@@ -58,11 +58,15 @@ class TaskPolicy:
         return SPACE_LABELS[self.policy.space.kind]
 
     def describe(self) -> dict:
-        """JSON-able: kind, path, the policy's task, seed and iteration, and its guard (None without one)."""
+        """JSON-able: kind, path, the scheduler's space (``alp``, ``avp``, ``acem``) and its ``T`` range, the policy's
+        task, seed and iteration, and its guard (None without one)."""
         m = self.meta
+        space = self.policy.space
         return {
             "kind": "policy",
             "path": self.path,
+            "scheduler": space.kind,
+            "T_range": [space.T_min, space.T_max],
             "task": m.get("task"),
             "seed": m.get("seed"),
             "iteration": m.get("iteration"),
