@@ -11,7 +11,9 @@ Prints one JSON object with
   of both noise sources with keys of every implementation ``jax.random.key(seed,
   impl=...)`` offers (threefry2x32, philox4x32, rbg, unsafe_rbg), with the ratios of
   each ``"jax"`` variant to the counter noise and to the default threefry key;
-* the latency for ``T`` in {5, 17, 30} (linear in ``T``);
+* the latency for ``T`` in {5, 17, 30} (linear in ``T``), and the cost of one level at ``N`` in {10, 100, 400}
+  (the slope between ``T = 2`` and ``T = 30``): a cost that grows with ``N`` is the samples' arithmetic, one
+  that does not is the loop's kernel launches;
 * where the time goes: the reward (rollout + scoring) and the noise of one level (each
   source and key implementation), each timed alone inside a compiled loop;
 * solution quality: the mean episode reward on the S track for both noise sources;
@@ -117,6 +119,18 @@ def per_level_us(fn, repeats: int, levels: int = 16) -> float:
     return median_ms(lambda: jax.block_until_ready(loop()), repeats)["median_ms"] * 1e3 / levels
 
 
+def per_level_by_N(task, repeats: int, sizes=(10, 100, 400)) -> dict:
+    """The public LP-MBD control step's cost of one level (us; the slope between ``T = 2`` and ``T = 30``) at
+    each sample count ``N`` of ``sizes``."""
+    out = {}
+    for n in sizes:
+        method = methods.lp_mbd(1.8, num_samples=n)
+        low = controller_latency(task, method, 2, repeats)["median_ms"]
+        high = controller_latency(task, method, 30, repeats)["median_ms"]
+        out[n] = (high - low) * 1e3 / 28
+    return out
+
+
 def episode_reward(task, method, episodes: int, impl: str = "threefry2x32") -> dict:
     """Summed per-step reward of ``episodes`` S-track episodes (``T = 17``), keys of implementation ``impl``."""
     config = mpc.MPCConfig(horizon=H, sampler=method.config)
@@ -190,6 +204,7 @@ def main() -> None:
     plan = np.zeros((H, 2), np.float32)
     numpy_t = median_ms(lambda: numpy_step(task, rng, pose, plan, 17, 1.8), max(10, args.repeats // 10))
     by_T = {T: controller_latency(task, lp_counter, T, args.repeats // 2)["median_ms"] for T in (5, 17, 30)}
+    by_N = per_level_by_N(task, args.repeats // 2)
 
     state = task.reset()
     reward = task.plan_reward(state)
@@ -244,6 +259,7 @@ def main() -> None:
                 "noise_by_key_impl": by_impl,
                 "latency_by_T_ms": by_T,
                 "latency_linear_fit": linear_fit(list(by_T), list(by_T.values())),
+                "per_level_us_by_N": by_N,
                 "per_level_breakdown": breakdown | {"levels_per_step": 16},
                 "episode_reward_s_track": quality,
                 "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
