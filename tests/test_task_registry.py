@@ -186,7 +186,7 @@ def test_a_guard_on_a_fixed_method_of_another_task_counts_its_fallback_levels(tm
 @pytest.mark.parametrize(
     "kwargs, words",
     [
-        ({"method": None, "T": None, "sigma_max": None, "oracle": True, "guard": True}, "not to --oracle"),
+        ({"method": None, "T": None, "sigma_max": None, "oracle": True, "guard": True}, "not to the plan oracle"),
         ({"guard": True, "best_of": 2}, "--guard applies to one solve per step, not to --best-of."),
         ({"guard": True, "guard_T": 1}, "the guard's T must be an integer >= 2"),
     ],
