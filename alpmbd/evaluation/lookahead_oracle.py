@@ -45,7 +45,7 @@ import jax.numpy as jnp
 
 from alpmbd import mpc, schedules, validation
 from alpmbd import sampler as sampler_lib
-from alpmbd.evaluation.oracle import ORACLE_SIGMAS, ORACLE_TS, cheapest_sufficient, check_grid, mpc_method
+from alpmbd.evaluation.oracle import ORACLE_SIGMAS, ORACLE_TS, cheapest_sufficient, check_grid
 from alpmbd.tasks.base import MPCTask
 
 Array = jax.Array
@@ -289,10 +289,6 @@ class LookaheadOracleScheduler:
         from alpmbd import methods as methods_lib
         from alpmbd.evaluation import batched_episodes as be
 
-        sigma = float(self.grid.sigmas[0])
-        if self.grid.schedule == "lp":
-            method = mpc_method(self.sampler, sigma)
-        else:
-            method = methods_lib.Method("constant", schedules.ConstantSchedule(sigma), self.sampler)
-        fixed = be.FixedScheduler(method, T)
+        schedule = self.grid.make_schedule(float(self.grid.sigmas[0]))
+        fixed = be.FixedScheduler(methods_lib.Method(self.grid.schedule, schedule, self.sampler), T)
         return be.fixed_latency(task, fixed, config, track, calls, seed)[T]["median_ms"]
