@@ -81,17 +81,43 @@ def library_versions() -> dict:
     return versions
 
 
+X86_VECTOR_ISAS = (("avx512f", "avx512"), ("avx2", "avx2"), ("avx", "avx"))
+"""``(/proc/cpuinfo flag, name)`` of the x86 vector instruction sets :func:`vector_isa` tells apart, widest first."""
+
+
+def _cpuinfo() -> list[str]:
+    try:
+        return Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return []
+
+
+def vector_isa(cpuinfo: list[str] | None = None) -> str:
+    """The widest vector instruction set of this CPU, as ``ARCH-ISA`` (``x86_64-avx512``, ``x86_64-avx2``).
+
+    XLA compiles for the CPU it runs on, and a wider vector unit sums in another order: the same program rounds
+    differently in the last digits on ``x86_64-avx2`` and ``x86_64-avx512``, and a closed-loop episode drifts
+    with it. ``cpuinfo`` is the lines of ``/proc/cpuinfo`` (read when None); on x86 without AVX the name ends in
+    ``-sse``, and elsewhere (or without ``/proc/cpuinfo``) it is the architecture alone (``aarch64``, ``arm64``).
+    """
+    arch = platform.machine() or "unknown"
+    lines = _cpuinfo() if cpuinfo is None else cpuinfo
+    flags = next((set(line.split(":", 1)[1].split()) for line in lines if line.startswith("flags")), None)
+    if flags is None:
+        return arch
+    name = next((name for flag, name in X86_VECTOR_ISAS if flag in flags), "sse")
+    return f"{arch}-{name}"
+
+
 def machine() -> dict:
     """The machine a result was made or assembled on.
 
-    Returns ``{"os", "cpu", "logical_cores"}``; the CPU model comes from ``/proc/cpuinfo`` where it names one.
+    Returns ``{"os", "cpu", "logical_cores", "vector_isa"}``; the CPU model comes from ``/proc/cpuinfo`` where it
+    names one, ``vector_isa`` is :func:`vector_isa`'s (what the last digits of a float result depend on).
     """
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"os": platform.platform(), "cpu": cpu, "logical_cores": os.cpu_count()}
+    lines = _cpuinfo()
+    cpu = next(
+        (line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")),
+        platform.processor() or platform.machine(),
+    )
+    return {"os": platform.platform(), "cpu": cpu, "logical_cores": os.cpu_count(), "vector_isa": vector_isa(lines)}

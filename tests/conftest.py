@@ -35,6 +35,15 @@ FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
 mostly compiles of tiny programs."""
 
 
+def pytest_addoption(parser):
+    parser.addoption(
+        "--record-machine-pins",
+        action="store_true",
+        help="write what the behaviour pins give on this CPU's vector instruction set into tests/machine_pins.json "
+        "(and skip their comparisons); only on code that reproduces the committed records on their own CPU",
+    )
+
+
 def pytest_configure(config):
     """XLA's faster-compiling CPU emitters, and one JAX compilation cache for the whole test session, shared by
     the xdist workers.

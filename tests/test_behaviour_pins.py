@@ -6,6 +6,13 @@ the last digit). Old run folders and policies load as they are.
 
 The committed results each test reads are the constants below (one place to change when a
 result folder moves).
+
+The records were made on one CPU, and XLA compiles for the CPU it runs on: on a CPU with another vector
+instruction set (``provenance.vector_isa``) the same code rounds differently in the last digits, and a
+closed-loop episode drifts with it (a step or two over 140). Such a CPU's own numbers are pinned under
+``MACHINE_PINS`` (``pytest tests/test_behaviour_pins.py -n 0 --record-machine-pins`` writes them, on code that
+reproduces the records on their own CPU), and a re-run there is held to them as exactly as the records hold
+their own CPU; a CPU of an instruction set with no pins is held to the records.
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from alpmbd import records
+from alpmbd import provenance, records
 from alpmbd.adaptive import checkpoint, policy_io
 from alpmbd.evaluation import batched_episodes as be
 from alpmbd.experiments import train_scheduler as ts
@@ -36,21 +43,65 @@ TABLE1_QUICK_MUJOCO = ROOT / "results/table1-quick-mujoco"
 """``alpmbd table1 --scale quick --backend mujoco``: ``config.json`` and the compact records (``records/``)."""
 TABLE2_S20 = ROOT / "results/table2-s20"
 """``alpmbd table2`` on track ``s`` with 20 seeds: ``config.json`` and ``table2.json`` (per-seed episodes per row)."""
+MACHINE_PINS = ROOT / "tests/machine_pins"
+"""``<vector isa>/<pin>.json``: what a re-run below gives on CPUs of that instruction set, where it is not what the
+records' CPU gave (``{"recorded": provenance, "values": ...}``)."""
 
 
-def test_a_committed_sweep_point_re_runs_to_its_recorded_episodes():
+@dataclasses.dataclass(frozen=True)
+class MachinePins:
+    """The numbers a re-run must give on this machine: its instruction set's pins where it has them, else the records'.
+
+    ``record`` (``--record-machine-pins``) writes the re-run's numbers as this instruction set's pins and skips.
+    """
+
+    isa: str
+    record: bool
+    root: Path = MACHINE_PINS
+
+    def expected(self, name: str, now, recorded):
+        """``(what now must equal, where that came from)``: this instruction set's pin ``name``, else ``recorded``."""
+        path = self.root / self.isa / f"{name}.json"
+        if self.record:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            origin = {"code_revision": provenance.code_revision(), "machine": provenance.machine()}
+            payload = {"recorded": origin | {"libraries": provenance.library_versions()}, "values": now}
+            path.write_text(json.dumps(payload, indent=1) + "\n")
+            pytest.skip(f"recorded {provenance.portable_path(path)}")
+        if path.exists():
+            return json.loads(path.read_text())["values"], f"pinned for {self.isa} in {provenance.portable_path(path)}"
+        return recorded, f"the records' (no pins for this CPU's {self.isa} in {provenance.portable_path(self.root)})"
+
+
+@pytest.fixture
+def pins(request) -> MachinePins:
+    return MachinePins(provenance.vector_isa(), bool(request.config.getoption("--record-machine-pins")))
+
+
+def test_a_machine_pin_is_what_its_instruction_set_is_held_to_and_the_records_elsewhere(tmp_path):
+    with pytest.raises(pytest.skip.Exception, match="recorded"):
+        MachinePins("x86_64-avx9", record=True, root=tmp_path).expected("pin", [1.5, 2], [0.0])
+    payload = json.loads((tmp_path / "x86_64-avx9/pin.json").read_text())
+    assert payload["values"] == [1.5, 2] and payload["recorded"]["machine"]["vector_isa"] == provenance.vector_isa()
+    assert MachinePins("x86_64-avx9", record=False, root=tmp_path).expected("pin", [9], [0.0])[0] == [1.5, 2]
+    assert MachinePins("x86_64-avx2", record=False, root=tmp_path).expected("pin", [9], [0.0])[0] == [0.0]
+
+
+EPISODE_FIELDS = ("track", "steps", "collision_steps", "reached_goal", "reward")
+"""What a sweep point's pin holds of each episode."""
+
+
+def test_a_committed_sweep_point_re_runs_to_its_recorded_episodes(pins):
     # results/sweeps/val (alpmbd sweep --tracks val): LP-MBD sigma_max 0.3 at T = 5, the first two validation tracks
     recorded = records.read_book(SWEEP_POINTS)["lp-sigma0.3-T5"]["episodes"][:2]
     scheduler = be.fixed_scheduler("lp", 5, {"sigma_max": 0.3}, num_samples=100, temperature=0.03)
     result = be.evaluate_episodes(seed_sets.validation_tracks()[:2], scheduler, progress=False)
-    for now, then in zip(result["episodes"], recorded, strict=True):
-        assert now["track"] == then["track"]
-        assert (now["steps"], now["collision_steps"], now["reached_goal"]) == (
-            then["steps"],
-            then["collision_steps"],
-            then["reached_goal"],
-        )
-        assert now["reward"] == pytest.approx(then["reward"], rel=1e-5)
+    now = [{k: e[k] for k in EPISODE_FIELDS} for e in result["episodes"]]
+    expected, source = pins.expected("sweep-lp-sigma0.3-T5", now, [{k: e[k] for k in EPISODE_FIELDS} for e in recorded])
+    for a, b in zip(now, expected, strict=True):
+        exact = ("track", "steps", "collision_steps", "reached_goal")
+        assert {k: a[k] for k in exact} == {k: b[k] for k in exact}, source
+        assert a["reward"] == pytest.approx(b["reward"], rel=1e-5), source
 
 
 def test_old_run_folders_and_the_shipped_policies_still_load():
@@ -90,7 +141,7 @@ def name_of(source) -> str:
     return str(source).rsplit("#", 1)[-1] if "#" in str(source) else Path(source).name
 
 
-def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
+def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve(pins):
     # the run that made alpmbd/policies/alp-tracks (8 x 64 steps per iteration, N = 100, H = 50, 2,048
     # generated tracks): its config.json rebuilds the run, and ppo.train reproduces its curve
     from alpmbd.adaptive import ppo
@@ -106,20 +157,26 @@ def test_the_first_ppo_iteration_of_the_shipped_run_re_runs_to_its_curve():
         until=1,
         on_iteration=lambda s, m: rows.append(ts._curve_row(int(s.iteration), 0, 0, m)),
     )
-    recorded = ts.read_curve(run / "curve.csv")[:1]
-    # What is exact on any CPU: the sampled actions' T and the episode counts. The floats are exact on the CPU
-    # the run was recorded on; on another one (measured on a 2-core AMD EPYC with AVX-512, 2026-12-24) the
-    # networks' dot products round differently (sigma_max 7.6e-5 relative), the closed-loop episodes drift
-    # with it, and the first iteration's reward differs by 2.1e-3 relative, its policy loss by 1.8e-4
-    # (absolute), its value loss by 9e-6 and its entropy by 4.4e-4 relative. The bounds are 5x those.
-    for now, then in zip(rows, recorded, strict=True):
-        assert (now["collisions"], now["episodes"], now["T"]) == (then["collisions"], then["episodes"], then["T"])
-        assert now["sigma_max"] == pytest.approx(then["sigma_max"], rel=4e-4)
+    floats = ("sigma_max", "reward", "task_reward", "policy_loss", "value_loss", "entropy")
+    now = [{k: float(row[k]) for k in ("collisions", "episodes", "T", *floats)} for row in rows]
+    recorded = [{k: float(row[k]) for k in now[0]} for row in ts.read_curve(run / "curve.csv")[:1]]
+    expected, source = pins.expected("ppo-first-iteration", now, recorded)
+    for a, b in zip(now, expected, strict=True):
+        assert (a["collisions"], a["episodes"], a["T"]) == (b["collisions"], b["episodes"], b["T"]), source
+        if expected is not recorded:  # this instruction set's own numbers
+            assert a == pytest.approx(b, rel=1e-6), source
+            continue
+        # What is exact on any CPU: the sampled actions' T and the episode counts. The floats are exact on the
+        # CPU the run was recorded on; on another one (measured on a 2-core AMD EPYC with AVX-512, 2026-12-24)
+        # the networks' dot products round differently (sigma_max 7.6e-5 relative), the closed-loop episodes
+        # drift with it, and the first iteration's reward differs by 2.1e-3 relative, its policy loss by 1.8e-4
+        # (absolute), its value loss by 9e-6 and its entropy by 4.4e-4 relative. The bounds are 5x those.
+        assert a["sigma_max"] == pytest.approx(b["sigma_max"], rel=4e-4), source
         for key in ("reward", "task_reward"):
-            assert now[key] == pytest.approx(then[key], rel=1.1e-2), key
-        assert now["policy_loss"] == pytest.approx(then["policy_loss"], abs=1e-3)
-        assert now["value_loss"] == pytest.approx(then["value_loss"], rel=5e-5)
-        assert now["entropy"] == pytest.approx(then["entropy"], rel=2.2e-3)
+            assert a[key] == pytest.approx(b[key], rel=1.1e-2), (key, source)
+        assert a["policy_loss"] == pytest.approx(b["policy_loss"], abs=1e-3), source
+        assert a["value_loss"] == pytest.approx(b["value_loss"], rel=5e-5), source
+        assert a["entropy"] == pytest.approx(b["entropy"], rel=2.2e-3), source
 
 
 def test_a_committed_table1_row_re_runs_to_its_recorded_scores(tmp_path):
@@ -154,7 +211,7 @@ def test_a_committed_table1_row_re_runs_to_its_recorded_scores(tmp_path):
     ]
 
 
-def test_a_committed_table2_re_runs_to_its_recorded_episodes(tmp_path):
+def test_a_committed_table2_re_runs_to_its_recorded_episodes(tmp_path, pins):
     # results/table2-s20 (alpmbd table2, track s, 20 seeds): episode i of every row drives key(seed + i) alone on
     # the per-step path, so the first two seeds of each row (VP-MBD, LP-MBD, ALP-MBD with the shipped policy)
     # reproduce the record's first two episodes (about 15 s on a 2-core CPU, most of it compiling; bit-identical here)
@@ -164,13 +221,19 @@ def test_a_committed_table2_re_runs_to_its_recorded_episodes(tmp_path):
     fields.pop("provenance")
     fields["policy"] = str(ROOT / fields["policy"])  # recorded relative to the checkout
     config = dataclasses.replace(table2.Table2Config(**fields), seeds=2)
-    then = checkpoint.load_json(TABLE2_S20 / "table2.json")["rows"]
-    now = table2.run(config, tmp_path / "table2", progress=False)["rows"]
-    assert [r["method"] for r in now] == [r["method"] for r in then] == ["VP-MBD", "LP-MBD", "ALP-MBD"]
-    for row_now, row_then in zip(now, then, strict=True):
-        assert len(row_now["per_seed"]) == 2
-        for a, b in zip(row_now["per_seed"], row_then["per_seed"][:2], strict=True):
+    kept = ("collisions", "reached_goal", "steps_to_goal", "steps", "nonfinite", "episode_reward", "mean_lateral_error")
+    then = {
+        r["method"]: [{k: e[k] for k in kept} for e in r["per_seed"][:2]]
+        for r in checkpoint.load_json(TABLE2_S20 / "table2.json")["rows"]
+    }
+    rows = table2.run(config, tmp_path / "table2", progress=False)["rows"]
+    now = {r["method"]: [{k: e[k] for k in kept} for e in r["per_seed"]] for r in rows}
+    expected, source = pins.expected("table2-s20-two-seeds", now, then)
+    assert list(now) == list(expected) == ["VP-MBD", "LP-MBD", "ALP-MBD"]
+    for method, episodes in now.items():
+        assert len(episodes) == 2
+        for a, b in zip(episodes, expected[method], strict=True):
             exact = ("collisions", "reached_goal", "steps_to_goal", "steps", "nonfinite")
-            assert {k: a[k] for k in exact} == {k: b[k] for k in exact}, row_now["method"]
-            assert a["episode_reward"] == pytest.approx(b["episode_reward"], rel=1e-6), row_now["method"]
-            assert a["mean_lateral_error"] == pytest.approx(b["mean_lateral_error"], rel=1e-6), row_now["method"]
+            assert {k: a[k] for k in exact} == {k: b[k] for k in exact}, (method, source)
+            assert a["episode_reward"] == pytest.approx(b["episode_reward"], rel=1e-6), (method, source)
+            assert a["mean_lateral_error"] == pytest.approx(b["mean_lateral_error"], rel=1e-6), (method, source)

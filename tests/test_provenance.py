@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import platform
 import re
 import subprocess
 from pathlib import Path
@@ -79,3 +80,14 @@ def test_portable_path_is_relative_to_the_checkout_or_the_working_directory(tmp_
         "tracks": ["val", "runs"],
         "missing": "/no/such/x",
     }
+
+
+def test_vector_isa_names_the_widest_vector_instruction_set_of_the_cpuinfo_flags():
+    arch = platform.machine()
+    assert provenance.vector_isa(["model name\t: X", "flags\t\t: fpu sse2 avx avx2 fma avx512f avx512bw"]) == (
+        f"{arch}-avx512"
+    )
+    assert provenance.vector_isa(["flags\t\t: fpu sse2 avx avx2 fma"]) == f"{arch}-avx2"
+    assert provenance.vector_isa(["flags\t\t: fpu sse2 sse4_2"]) == f"{arch}-sse"
+    assert provenance.vector_isa(["Features\t: fp asimd sve"]) == arch  # no x86 flags line: the architecture alone
+    assert provenance.machine()["vector_isa"] == provenance.vector_isa()
