@@ -19,7 +19,7 @@ lint: $(VENV)/.installed
 	$(BIN)/ruff check alpmbd tests benchmarks examples studies
 
 test: lint
-	$(BIN)/pytest -n 2
+	$(BIN)/pytest -n 2 --dist loadfile
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/sampler.py

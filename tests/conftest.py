@@ -35,6 +35,29 @@ FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
 mostly compiles of tiny programs."""
 
 
+SLOW_FILES_FIRST = (
+    "test_brax_tasks.py",
+    "test_adaptive.py",
+    "test_evaluate.py",
+    "test_executor.py",
+    "test_lookahead_oracle.py",
+    "test_task_rewards.py",
+    "test_random_tracks.py",
+    "test_behaviour_pins.py",
+    "test_traffic.py",
+    "test_oracle.py",
+)
+"""The test files that take longest (60 to 260 s each on a 2-core CPU, 2026-12-25, ``--durations``), run first:
+``make test`` hands each worker whole files (``--dist loadfile``), and the short ones left for the end let both
+workers finish together."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """The files of :data:`SLOW_FILES_FIRST` first, in its order; every file's tests keep their own order."""
+    rank = {name: i for i, name in enumerate(SLOW_FILES_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def pytest_addoption(parser):
     parser.addoption(
         "--record-machine-pins",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import sys
 from pathlib import Path
@@ -93,11 +94,21 @@ def _arrays(folder: Path) -> dict:
         return {k: f[k].tolist() for k in f.files}
 
 
-def test_train_seeds_are_the_runs_of_train_seed_and_a_rerun_resumes_them(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def serial_training(tmp_path_factory) -> Path:
+    """A folder holding ``seeds`` (``TRAIN --seeds 0,1``) and ``one`` (``TRAIN --seed 1``), trained here, serially.
+
+    The tests below that write into it copy it first; the Ray test compares its seeds with them."""
+    folder = tmp_path_factory.mktemp("serial-training")
+    assert cli.main([*TRAIN, "--seeds", "0,1", "--out", str(folder / "seeds")]) == 0
+    assert cli.main([*TRAIN, "--seed", "1", "--out", str(folder / "one")]) == 0
+    return folder
+
+
+def test_train_seeds_are_the_runs_of_train_seed_and_a_rerun_resumes_them(serial_training, tmp_path, capsys):
+    shutil.copytree(serial_training, tmp_path, dirs_exist_ok=True)
     out = tmp_path / "seeds"
-    assert cli.main([*TRAIN, "--seeds", "0,1", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["seed0", "seed1"]
-    assert cli.main([*TRAIN, "--seed", "1", "--out", str(tmp_path / "one")]) == 0
     assert _arrays(out / "seed1") == _arrays(tmp_path / "one") != _arrays(out / "seed0")
     assert json.loads((out / "seed1" / "config.json").read_text())["ppo"]["seed"] == 1
     capsys.readouterr()
@@ -138,7 +149,7 @@ def _cells(out: Path, config: table1.Table1Config) -> dict:
     }
 
 
-def test_ray_units_write_the_records_of_the_serial_run(cluster, tmp_path, monkeypatch):
+def test_ray_units_write_the_records_of_the_serial_run(cluster, serial_training, tmp_path, monkeypatch):
     # 4 Table I cells: mujoco hopper (MuJoCo's C engine: quick to build in a fresh worker), two methods x two seeds
     config = table1.Table1Config(
         tasks=("hopper",), methods=("lp", "cem"), seeds=2, num_samples=16, T=3, horizon=5, backend="mujoco",
@@ -180,10 +191,12 @@ def test_ray_units_write_the_records_of_the_serial_run(cluster, tmp_path, monkey
 
     # training seeds: each a unit that writes its own run folder, the run train --seed K makes
     assert cli.main([*TRAIN, "--seeds", "0,1", "--executor", "ray", "--out", str(tmp_path / "seeds")]) == 0
-    assert cli.main([*TRAIN, "--seed", "1", "--out", str(tmp_path / "one")]) == 0
-    assert _arrays(tmp_path / "seeds" / "seed1") == _arrays(tmp_path / "one") != _arrays(tmp_path / "seeds" / "seed0")
+    for seed in ("seed0", "seed1"):
+        assert _arrays(tmp_path / "seeds" / seed) == _arrays(serial_training / "seeds" / seed)
+    assert _arrays(tmp_path / "seeds" / "seed1") == _arrays(serial_training / "one")
 
     # an evaluation's 3 batches (5 episodes, 2 a batch) of that policy, given relative to here: the serial records
+    shutil.copytree(serial_training / "one", tmp_path / "one")
     monkeypatch.chdir(tmp_path)
     evaluate = ["evaluate", "--task", "point-gate", "--policy", "one", "--episodes", "5", "--batch", "2", "--quiet"]
     assert cli.main([*evaluate, "--samples", "8", "--horizon", "5", "--out", "ev-serial"]) == 0
