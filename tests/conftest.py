@@ -62,7 +62,8 @@ def pytest_addoption(parser):
     parser.addoption(
         "--record-machine-pins",
         action="store_true",
-        help="write what the behaviour pins give on this CPU's vector instruction set into tests/machine_pins.json "
+        help="write what the behaviour pins give on this CPU's vector instruction set into "
+        "tests/machine_pins/<vector isa>/ "
         "(and skip their comparisons); only on code that reproduces the committed records on their own CPU",
     )
 
