@@ -214,19 +214,23 @@ def sample(
         level = T - 1 - j
         sigma, sched_state = schedule.step(sched_state, level, T)
         std = std_adapted if config.adapt_std else sigma
-        eps = draw(j)
-        Y = jnp.clip(mean + std * eps, config.low, config.high)
-        rewards, violation, finite = score(Y)
-        feasible = finite & (violation <= 0)
-        any_feasible = feasible.any()
-        scores = jnp.where(any_feasible, rewards, -violation)
-        valid = jnp.where(any_feasible, feasible, finite)
-        w = _weights(config, scores, valid)
-        total = w.sum()
-        new_mean = jnp.where(total > 0, jnp.einsum("n,nhu->hu", w, Y), mean)
-        if config.adapt_std:
-            var = jnp.einsum("n,nhu->hu", w, (Y - new_mean) ** 2)
-            std_adapted = jnp.where(total > 0, jnp.maximum(jnp.sqrt(var), config.min_std), std_adapted)
+        with jax.named_scope("noise"):  # scopes name the parts in profiles (benchmarks/step_profile.py)
+            eps = draw(j)
+            Y = jnp.clip(mean + std * eps, config.low, config.high)
+        with jax.named_scope("reward"):
+            rewards, violation, finite = score(Y)
+        with jax.named_scope("weights"):
+            feasible = finite & (violation <= 0)
+            any_feasible = feasible.any()
+            scores = jnp.where(any_feasible, rewards, -violation)
+            valid = jnp.where(any_feasible, feasible, finite)
+            w = _weights(config, scores, valid)
+        with jax.named_scope("update"):
+            total = w.sum()
+            new_mean = jnp.where(total > 0, jnp.einsum("n,nhu->hu", w, Y), mean)
+            if config.adapt_std:
+                var = jnp.einsum("n,nhu->hu", w, (Y - new_mean) ** 2)
+                std_adapted = jnp.where(total > 0, jnp.maximum(jnp.sqrt(var), config.min_std), std_adapted)
         finite_r = jnp.where(feasible, rewards, -jnp.inf)
         best = jnp.maximum(best, finite_r.max())
         mean_r = jnp.where(finite, rewards, 0.0).sum() / jnp.maximum(finite.sum(), 1)

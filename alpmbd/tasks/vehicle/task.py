@@ -209,8 +209,10 @@ class VehicleTask:
         ``frames``: the query window (:meth:`_frames`); ``obstacles``: ``(M, 5)`` rows.
         """
         p = self.params
-        d_lat, d_th = tracks_lib.lateral_and_heading(frames, x, y, c, sn)
-        collision = collision_lib.footprint_hits(x, y, c, sn, p.length, p.width, obstacles)
+        with jax.named_scope("track"):
+            d_lat, d_th = tracks_lib.lateral_and_heading(frames, x, y, c, sn)
+        with jax.named_scope("collision"):
+            collision = collision_lib.footprint_hits(x, y, c, sn, p.length, p.width, obstacles)
         reward = -p.w_lat * d_lat - p.w_yaw * d_th**2 - p.w_v * (v - p.v_ref) ** 2 - p.w_col * collision
         return reward, d_lat, d_th, collision
 
@@ -282,7 +284,9 @@ class VehicleTask:
         obstacles = state.track.obstacles
 
         def reward(U: Array) -> Array:
-            r, _, _, _ = self._reward_terms(*self._rollout_arrays(state.pose, U), frames, obstacles)
+            with jax.named_scope("rollout"):
+                poses = self._rollout_arrays(state.pose, U)
+            r, _, _, _ = self._reward_terms(*poses, frames, obstacles)
             return jnp.mean(r, axis=-1)
 
         return reward
