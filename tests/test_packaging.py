@@ -113,7 +113,7 @@ def test_nothing_refers_to_a_path_outside_the_repository():
 
 
 LAYERS = {
-    "validation": 0, "io": 0, "records": 0, "fastmath": 0, "plotting": 0, "provenance": 0,
+    "validation": 0, "io": 0, "records": 0, "fastmath": 0, "plotting": 0, "provenance": 0, "profiling": 0,
     "schedules": 1, "weighting": 1, "noise": 1,
     "sampler": 2,
     "methods": 3, "devices": 3,
