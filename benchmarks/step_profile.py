@@ -41,6 +41,14 @@ def main() -> None:
     parser.add_argument("--top", type=int, default=12, help="kernels listed")
     parser.add_argument("--repeats", type=int, default=200, help="unprofiled steps timed for the median")
     args = parser.parse_args()
+    for name, value, least in (
+        ("--steps", args.steps, 1),
+        ("--T", args.T, 2),
+        ("--N", args.N, 1),
+        ("--repeats", args.repeats, 1),
+    ):
+        if value < least:
+            parser.error(f"{name} must be at least {least}, got {value}.")
 
     task = vehicle.make_task("s")
     method = methods.lp_mbd(1.8, num_samples=args.N)
