@@ -105,8 +105,10 @@ def trace_us(run: Callable[[int], object], calls: int) -> dict[str, float]:
         with jax.profiler.trace(folder):
             for i in range(calls):
                 run(i)
-        (path,) = glob.glob(os.path.join(folder, "**", "*.trace.json.gz"), recursive=True)
-        with gzip.open(path) as f:
+        paths = glob.glob(os.path.join(folder, "**", "*.trace.json.gz"), recursive=True)
+        if len(paths) != 1:
+            raise RuntimeError(f"jax.profiler.trace wrote {len(paths)} trace files where one was expected.")
+        with gzip.open(paths[0]) as f:
             events = json.load(f)["traceEvents"]
     totals: dict[str, float] = collections.defaultdict(float)
     for event in events:
