@@ -4,7 +4,8 @@ XLA fuses the operations of a ``while`` loop's body into kernels; on a CPU the p
 trace (``jax.profiler.trace``) has one event per kernel launch, named as in the compiled
 module's text. :func:`loop_kernel_parts` reads that text and says, for every kernel of the
 body, how many of its operations each named part contributed (``reward/track``, ``noise``,
-...; operations outside any scope count as ``"loop"``). :func:`trace_us` runs a function
+...; operations outside any scope count as ``"loop"``, and so does a kernel none of whose
+operations carries a name, as XLA's own rewrites make them). :func:`trace_us` runs a function
 under the profiler and totals the events by name, and :func:`time_by_part` splits each
 kernel's time between its parts by operation count (an approximation where a kernel mixes
 parts: the operations of one kernel are not equally expensive).
